@@ -1,0 +1,119 @@
+"""Four first-order DC motors, w' = -a w + K V, switched between the models of Table 5.
+
+The model (K, a) a rotor uses is chosen at the start of each interval by one of three rules:
+  - "phase" (the paper's, default): the commanded movement phase picks the model of each rotor
+    through the phase map (see components.trim.phase_map);
+  - "speed": the model whose Table 4 speed is nearest the rotor's speed, with hysteresis;
+  - "interpolated": K and a interpolated linearly in speed between the Table 4 points.
+A switch changes K and a, never w. Within an interval V and (K, a) are constant, so the step
+is exact.
+"""
+
+from __future__ import annotations
+
+import math
+
+from .parameters import Parameters
+
+SWITCHING_RULES = ("phase", "speed", "interpolated")
+
+#: Hysteresis of the "speed" rule: how far past the midpoint between two operating speeds a
+#: rotor must go before it changes model [rad/s] (about 1 rpm).
+DEFAULT_HYSTERESIS = 0.1
+
+
+def clamp_voltage(V: float, V_max: float) -> float:
+    """The voltage a motor gets from a command V: clamped to [0, V_max] [V]."""
+    return 0.0 if V < 0.0 else (V_max if V > V_max else V)
+
+
+def motor_step(w: float, V: float, K: float, a: float, h: float) -> float:
+    """Exact solution of w' = -a w + K V after h seconds at constant V [rad/s]; never below 0."""
+    if a == 0.0:
+        w_new = w + K * V * h
+    else:
+        w_ss = K * V / a
+        w_new = w_ss + (w - w_ss) * math.exp(-a * h)
+    return w_new if w_new > 0.0 else 0.0
+
+
+class Propulsion:
+    """The four motors with their switching rule; holds no state of its own.
+
+    `phase_map[phase - 1][i]` is the 1-based model index of rotor i+1 in that phase.
+    """
+
+    def __init__(
+        self,
+        params: Parameters,
+        phase_map: tuple[tuple[int, int, int, int], ...],
+        switching: str = "phase",
+        hysteresis: float = DEFAULT_HYSTERESIS,
+    ):
+        if switching not in SWITCHING_RULES:
+            raise ValueError(f"switching = {switching!r}: expected one of {', '.join(SWITCHING_RULES)}")
+        if len(phase_map) != 8 or any(len(row) != 4 for row in phase_map):
+            raise ValueError("phase_map needs 8 rows (phases) of 4 model indices (rotors)")
+        n = len(params.models)
+        for p, row in enumerate(phase_map, start=1):
+            for i, model in enumerate(row, start=1):
+                if not 1 <= model <= n:
+                    raise ValueError(f"phase_map: phase {p} rotor {i} has model {model}, not in 1..{n}")
+        self.params = params
+        self.phase_map = tuple(tuple(row) for row in phase_map)
+        self.switching = switching
+        self.hysteresis = hysteresis
+        self.speeds = tuple(model.speed for model in params.models)
+        self.K = tuple(model.K for model in params.models)
+        self.a = tuple(model.a for model in params.models)
+
+    def nearest_model(self, w: float) -> int:
+        """1-based index of the model whose operating speed is nearest w [rad/s]."""
+        best = min(range(len(self.speeds)), key=lambda j: abs(self.speeds[j] - w))
+        return best + 1
+
+    def _speed_rule(self, w: float, current: int) -> int:
+        j = current - 1
+        speeds = self.speeds
+        low = -math.inf if j == 0 else 0.5 * (speeds[j - 1] + speeds[j]) - self.hysteresis
+        high = math.inf if j == len(speeds) - 1 else 0.5 * (speeds[j] + speeds[j + 1]) + self.hysteresis
+        return current if low <= w <= high else self.nearest_model(w)
+
+    def _interpolate(self, w: float) -> tuple[float, float]:
+        speeds = self.speeds
+        if w <= speeds[0]:
+            return self.K[0], self.a[0]
+        if w >= speeds[-1]:
+            return self.K[-1], self.a[-1]
+        j = 1
+        while speeds[j] < w:
+            j += 1
+        s = (w - speeds[j - 1]) / (speeds[j] - speeds[j - 1])
+        return (self.K[j - 1] + s * (self.K[j] - self.K[j - 1]), self.a[j - 1] + s * (self.a[j] - self.a[j - 1]))
+
+    def select(self, w, phase: int, current):
+        """Models for the next interval: (models, K, a), each a 4-tuple.
+
+        `w` are the rotor speeds [rad/s] at the interval's start, `phase` the commanded movement
+        phase 1..8, `current` the models of the previous interval (used by the "speed" rule).
+        """
+        if self.switching == "phase":
+            models = self.phase_map[phase - 1]
+        elif self.switching == "speed":
+            models = tuple(self._speed_rule(w[i], current[i]) for i in range(4))
+        else:
+            models = tuple(self.nearest_model(w[i]) for i in range(4))
+            coefficients = [self._interpolate(w[i]) for i in range(4)]
+            return models, tuple(c[0] for c in coefficients), tuple(c[1] for c in coefficients)
+        return models, tuple(self.K[m - 1] for m in models), tuple(self.a[m - 1] for m in models)
+
+    def initial_models(self, w, phase: int):
+        """Models at the start of a run: by phase, or nearest the initial speeds."""
+        if self.switching == "phase":
+            return self.phase_map[phase - 1]
+        return tuple(self.nearest_model(w[i]) for i in range(4))
+
+    def advance(self, w, V, K, a, h: float, V_max: float | None = None):
+        """Rotor speeds [rad/s] after h seconds with commands V [V], clamped to [0, V_max]."""
+        V_max = self.params.V_max if V_max is None else V_max
+        return tuple(motor_step(w[i], clamp_voltage(V[i], V_max), K[i], a[i], h) for i in range(4))
