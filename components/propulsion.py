@@ -14,6 +14,7 @@ from __future__ import annotations
 import math
 
 from .parameters import Parameters
+from .trim import nearest_model
 
 SWITCHING_RULES = ("phase", "speed", "interpolated")
 
@@ -69,8 +70,7 @@ class Propulsion:
 
     def nearest_model(self, w: float) -> int:
         """1-based index of the model whose operating speed is nearest w [rad/s]."""
-        best = min(range(len(self.speeds)), key=lambda j: abs(self.speeds[j] - w))
-        return best + 1
+        return nearest_model(w, self.params)
 
     def _speed_rule(self, w: float, current: int) -> int:
         j = current - 1
