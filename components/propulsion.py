@@ -89,7 +89,8 @@ class Propulsion:
         while speeds[j] < w:
             j += 1
         s = (w - speeds[j - 1]) / (speeds[j] - speeds[j - 1])
-        return (self.K[j - 1] + s * (self.K[j] - self.K[j - 1]), self.a[j - 1] + s * (self.a[j] - self.a[j - 1]))
+        K, a = self.K, self.a
+        return K[j - 1] + s * (K[j] - K[j - 1]), a[j - 1] + s * (a[j] - a[j - 1])
 
     def select(self, w, phase: int, current):
         """Models for the next interval: (models, K, a), each a 4-tuple.
