@@ -1,0 +1,1 @@
+"""Verification: the monolithic reference solution, convergence studies and the reproduction report."""
