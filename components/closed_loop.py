@@ -17,11 +17,13 @@ from .rigid_body import RigidBody, euler_angles, euler_rates
 class ClosedLoop:
     """The monolithic model; `references` are (phi_ref, theta_ref, psi_ref) [rad]."""
 
-    def __init__(self, body: RigidBody, propulsion: Propulsion, controller: Controller,
-                 references=(0.0, 0.0, 0.0)):
+    def __init__(
+        self, body: RigidBody, propulsion: Propulsion, controller: Controller, references=(0.0, 0.0, 0.0)
+    ):
         if propulsion.switching == "speed":
-            raise ValueError("switching = 'speed' has memory: the monolithic model takes 'phase' or "
-                             "'interpolated'")
+            raise ValueError(
+                "switching = 'speed' has memory: the monolithic model takes 'phase' or 'interpolated'"
+            )
         self.body = body
         self.propulsion = propulsion
         self.controller = controller

@@ -59,14 +59,21 @@ class Controller:
     def from_parameters(cls, params: Parameters, **changes) -> Controller:
         """The paper's controller: Table 7 gains, U4_trim = 4 x the hover voltage."""
         values = dict(
-            Kp1=params.Kp1, Kd1=params.Kd1, Kp2=params.Kp2, Kd2=params.Kd2, Kp3=params.Kp3,
-            Kd3=params.Kd3, U4_trim=4.0 * hover_voltage(params), V_max=params.V_max,
+            Kp1=params.Kp1,
+            Kd1=params.Kd1,
+            Kp2=params.Kp2,
+            Kd2=params.Kd2,
+            Kp3=params.Kp3,
+            Kd3=params.Kd3,
+            U4_trim=4.0 * hover_voltage(params),
+            V_max=params.V_max,
         )
         values.update(changes)
         return cls(**values)
 
-    def virtual_inputs(self, phi, theta, psi, phi_dot, theta_dot, psi_dot, phi_ref=0.0, theta_ref=0.0,
-                       psi_ref=0.0) -> tuple[float, float, float, float]:
+    def virtual_inputs(
+        self, phi, theta, psi, phi_dot, theta_dot, psi_dot, phi_ref=0.0, theta_ref=0.0, psi_ref=0.0
+    ) -> tuple[float, float, float, float]:
         """U1..U4 [V] from measured angles [rad] and Euler rates [rad/s] and the references [rad]."""
         k = ANGLE_UNITS[self.angle_unit]
         U1 = k * (self.Kp1 * (phi_ref - phi) - self.Kd1 * phi_dot) + self.U1_ff
@@ -100,6 +107,13 @@ class Controller:
         V = mix(*U)
         V_max = self.V_max
         return (
-            clamp_voltage(V[0], V_max), clamp_voltage(V[1], V_max), clamp_voltage(V[2], V_max),
-            clamp_voltage(V[3], V_max), U[0], U[1], U[2], U[3], self.phase(phi_ref, theta_ref, psi_ref),
+            clamp_voltage(V[0], V_max),
+            clamp_voltage(V[1], V_max),
+            clamp_voltage(V[2], V_max),
+            clamp_voltage(V[3], V_max),
+            U[0],
+            U[1],
+            U[2],
+            U[3],
+            self.phase(phi_ref, theta_ref, psi_ref),
         )

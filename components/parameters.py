@@ -122,9 +122,7 @@ def load_parameters(path: str | Path | None = None) -> Parameters:
         raise ParameterError(f"{origin}: {error}") from None
     try:
         rows = table["motor"]["models"]
-        models = tuple(
-            MotorModel(float(row["rpm"]), float(row["K"]), float(row["a"])) for row in rows
-        )
+        models = tuple(MotorModel(float(row["rpm"]), float(row["K"]), float(row["a"])) for row in rows)
     except (KeyError, TypeError, ValueError) as error:
         raise ParameterError(f"{origin}: motor.models needs rows of rpm, K, a ({error})") from None
     params = Parameters(

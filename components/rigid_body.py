@@ -88,8 +88,9 @@ class RigidBody:
     substep, `ground` adds an inelastic ground at z = 0 (off, as in the paper's test one).
     """
 
-    def __init__(self, params: Parameters, rotor_reaction: bool = True, max_substep: float = 1e-3,
-                 ground: bool = False):
+    def __init__(
+        self, params: Parameters, rotor_reaction: bool = True, max_substep: float = 1e-3, ground: bool = False
+    ):
         if not (max_substep > 0.0 and math.isfinite(max_substep)):
             raise ValueError(f"max_substep = {max_substep}: must be a positive number of seconds")
         self.params = params
@@ -118,12 +119,19 @@ class RigidBody:
         q_dot = (tau_y - P.r_ad * q - (P.Ix - P.Iz) * p * r + H_r * p) / P.Iy
         r_dot = (tau_z - P.r_ad * r - (P.Iy - P.Ix) * p * q - P.Jr * Omega_dot) / P.Iz
         return (
-            vx, vy, vz, ax, ay, az,
+            vx,
+            vy,
+            vz,
+            ax,
+            ay,
+            az,
             0.5 * (-q1 * p - q2 * q - q3 * r),
             0.5 * (q0 * p + q2 * r - q3 * q),
             0.5 * (q0 * q - q1 * r + q3 * p),
             0.5 * (q0 * r + q1 * q - q2 * p),
-            p_dot, q_dot, r_dot,
+            p_dot,
+            q_dot,
+            r_dot,
         )
 
     def rotor_reaction_impulse(self, s: State, w_prev, w) -> State:

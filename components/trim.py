@@ -79,9 +79,7 @@ def trim(phase: int, params: Parameters) -> Trim:
     """Rotor speeds, models and voltages of one movement phase."""
     w = tuple(math.sqrt(W) for W in squared_speeds(phase, params))
     models = tuple(nearest_model(wi, params) for wi in w)
-    V = tuple(
-        wi * params.models[m - 1].a / params.models[m - 1].K for wi, m in zip(w, models)
-    )
+    V = tuple(wi * params.models[m - 1].a / params.models[m - 1].K for wi, m in zip(w, models))
     return Trim(phase, w, models, V)
 
 

@@ -45,9 +45,13 @@ def test_commanded_phase_follows_references_and_offsets(params):
     assert c.phase(theta_ref=0.087) == ph.X_TRANSLATION
     assert c.phase(phi_ref=0.087) == ph.Y_TRANSLATION
     assert c.phase(psi_ref=0.5) == ph.YAW_ROTATION
-    for field, value, phase in (("U4_ff", 1.0, ph.CLIMB), ("U4_ff", -1.0, ph.DESCEND),
-                                ("U2_ff", 0.1, ph.PITCH_ROTATION), ("U1_ff", 0.1, ph.ROLL_ROTATION),
-                                ("U3_ff", 0.1, ph.YAW_ROTATION)):
+    for field, value, phase in (
+        ("U4_ff", 1.0, ph.CLIMB),
+        ("U4_ff", -1.0, ph.DESCEND),
+        ("U2_ff", 0.1, ph.PITCH_ROTATION),
+        ("U1_ff", 0.1, ph.ROLL_ROTATION),
+        ("U3_ff", 0.1, ph.YAW_ROTATION),
+    ):
         assert Controller.from_parameters(params, **{field: value}).phase() == phase
     assert Controller.from_parameters(params, phase_cmd=3, U4_ff=1.0).phase() == 3
 

@@ -50,8 +50,13 @@ def test_unknown_settings_are_named():
 
 def test_hover_recovery_settles_like_the_docs_say(params):
     d = math.radians(10)
-    settings = {"body.z0": 1.0, "body.phi0": d, "body.theta0": d, "body.psi0": d,
-                **{f"propulsion.w{i}_0": params.hover_speed for i in range(1, 5)}}
+    settings = {
+        "body.z0": 1.0,
+        "body.phi0": d,
+        "body.theta0": d,
+        "body.psi0": d,
+        **{f"propulsion.w{i}_0": params.hover_speed for i in range(1, 5)},
+    }
     t = np.linspace(0.0, 10.0, 10001)
     phi = solve_reference(settings, t)["body.phi"]
     outside = np.nonzero(np.abs(phi) > 0.02 * d)[0]

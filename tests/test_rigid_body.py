@@ -115,8 +115,13 @@ def test_gyroscopic_torque_does_no_work(params):
     without = RigidBody(params.replace(Jr=0.0))
     P = with_rotor.params
     for _ in range(100):
-        s = rest(phi=rnd.uniform(-1, 1), theta=rnd.uniform(-1, 1), p=rnd.uniform(-3, 3),
-                 q=rnd.uniform(-3, 3), r=rnd.uniform(-3, 3))
+        s = rest(
+            phi=rnd.uniform(-1, 1),
+            theta=rnd.uniform(-1, 1),
+            p=rnd.uniform(-3, 3),
+            q=rnd.uniform(-3, 3),
+            r=rnd.uniform(-3, 3),
+        )
         w = tuple(rnd.uniform(150, 250) for _ in range(4))
         d1, d0 = with_rotor.derivatives(s, w), without.derivatives(s, w)
         torque = (P.Ix * (d1[10] - d0[10]), P.Iy * (d1[11] - d0[11]), P.Iz * (d1[12] - d0[12]))

@@ -7,13 +7,16 @@ import math
 import numpy as np
 
 #: The states compared: the body's twelve and the rotor speeds.
-STATES = tuple(f"body.{n}" for n in ("x", "y", "z", "phi", "theta", "psi", "vx", "vy", "vz", "p", "q", "r")) + tuple(
-    f"propulsion.w{i}" for i in range(1, 5))
+STATES = tuple(
+    f"body.{n}" for n in ("x", "y", "z", "phi", "theta", "psi", "vx", "vy", "vz", "p", "q", "r")
+) + tuple(f"propulsion.w{i}" for i in range(1, 5))
 
 
 def max_errors(result: dict, reference: dict, names=STATES) -> dict[str, float]:
     """Largest absolute difference over time of each named column (same time grid)."""
-    return {name: float(np.max(np.abs(np.asarray(result[name]) - np.asarray(reference[name])))) for name in names}
+    return {
+        name: float(np.max(np.abs(np.asarray(result[name]) - np.asarray(reference[name])))) for name in names
+    }
 
 
 def observed_orders(steps, errors) -> list[float | None]:

@@ -22,13 +22,42 @@ from components.rigid_body import RigidBody, euler_angles, euler_rates, state_fr
 from components.trim import phase_map
 
 INITIAL_STATE = ("x0", "y0", "z0", "phi0", "theta0", "psi0", "vx0", "vy0", "vz0", "p0", "q0", "r0")
-CONTROLLER_FIELDS = GAIN_FIELDS + ("U4_trim", "U1_ff", "U2_ff", "U3_ff", "U4_ff", "V_max", "phase_cmd",
-                                   "angle_unit")
+CONTROLLER_FIELDS = GAIN_FIELDS + (
+    "U4_trim",
+    "U1_ff",
+    "U2_ff",
+    "U3_ff",
+    "U4_ff",
+    "V_max",
+    "phase_cmd",
+    "angle_unit",
+)
 REFERENCES = ("phi_ref", "theta_ref", "psi_ref")
 #: The outputs the reference computes, named as the co-simulation's CSV columns.
-OUTPUTS = tuple(f"body.{n}" for n in ("x", "y", "z", "phi", "theta", "psi", "vx", "vy", "vz", "p", "q", "r",
-                                      "phi_dot", "theta_dot", "psi_dot")) + tuple(
-    f"propulsion.w{i}" for i in range(1, 5)) + tuple(f"controller.V{i}" for i in range(1, 5))
+OUTPUTS = (
+    tuple(
+        f"body.{n}"
+        for n in (
+            "x",
+            "y",
+            "z",
+            "phi",
+            "theta",
+            "psi",
+            "vx",
+            "vy",
+            "vz",
+            "p",
+            "q",
+            "r",
+            "phi_dot",
+            "theta_dot",
+            "psi_dot",
+        )
+    )
+    + tuple(f"propulsion.w{i}" for i in range(1, 5))
+    + tuple(f"controller.V{i}" for i in range(1, 5))
+)
 
 
 class SettingError(ValueError):
@@ -53,8 +82,11 @@ def _parameters(base: Parameters, body: dict, propulsion: dict) -> Parameters:
     for i in range(len(models)):
         m = models[i]
         speed = float(propulsion.get(f"speed{i + 1}", m.speed))
-        models[i] = MotorModel(speed * 60.0 / (2.0 * math.pi), float(propulsion.get(f"K{i + 1}", m.K)),
-                               float(propulsion.get(f"a{i + 1}", m.a)))
+        models[i] = MotorModel(
+            speed * 60.0 / (2.0 * math.pi),
+            float(propulsion.get(f"K{i + 1}", m.K)),
+            float(propulsion.get(f"a{i + 1}", m.a)),
+        )
     return base.replace(models=tuple(models), **changes)
 
 
@@ -71,11 +103,17 @@ def configure(settings: dict, base: Parameters | None = None) -> Setup:
     groups = _split(settings)
     body, propulsion, controller = groups["body"], groups["propulsion"], groups["controller"]
     known_body = set(BODY_FIELDS) | set(INITIAL_STATE) | {"rotor_reaction", "max_substep", "ground"}
-    known_prop = {"V_max", "switching", "hysteresis"} | {f"w{i}_0" for i in range(1, 5)} | {
-        f"{k}{i}" for k in ("speed", "K", "a") for i in range(1, 8)} | {
-        f"phase{p}_model{i}" for p in range(1, 9) for i in range(1, 5)}
-    for group, known, instance in ((body, known_body, "body"), (propulsion, known_prop, "propulsion"),
-                                   (controller, set(CONTROLLER_FIELDS) | set(REFERENCES), "controller")):
+    known_prop = (
+        {"V_max", "switching", "hysteresis"}
+        | {f"w{i}_0" for i in range(1, 5)}
+        | {f"{k}{i}" for k in ("speed", "K", "a") for i in range(1, 8)}
+        | {f"phase{p}_model{i}" for p in range(1, 9) for i in range(1, 5)}
+    )
+    for group, known, instance in (
+        (body, known_body, "body"),
+        (propulsion, known_prop, "propulsion"),
+        (controller, set(CONTROLLER_FIELDS) | set(REFERENCES), "controller"),
+    ):
         for name in group:
             if name not in known:
                 raise SettingError(f"{instance}.{name}: not a variable the reference models")
@@ -86,16 +124,28 @@ def configure(settings: dict, base: Parameters | None = None) -> Setup:
         tuple(int(propulsion.get(f"phase{p}_model{i}", default_map[p - 1][i - 1])) for i in range(1, 5))
         for p in range(1, 9)
     )
-    prop = Propulsion(params, pmap, str(propulsion.get("switching", "phase")),
-                      float(propulsion.get("hysteresis", DEFAULT_HYSTERESIS)))
-    rigid = RigidBody(params, bool(body.get("rotor_reaction", True)), float(body.get("max_substep", 1e-3)),
-                      bool(body.get("ground", False)))
+    prop = Propulsion(
+        params,
+        pmap,
+        str(propulsion.get("switching", "phase")),
+        float(propulsion.get("hysteresis", DEFAULT_HYSTERESIS)),
+    )
+    rigid = RigidBody(
+        params,
+        bool(body.get("rotor_reaction", True)),
+        float(body.get("max_substep", 1e-3)),
+        bool(body.get("ground", False)),
+    )
     changes = {k: v for k, v in controller.items() if k in CONTROLLER_FIELDS}
     changes.setdefault("V_max", base.V_max)  # the controller's clamp is its own parameter
     ctl = Controller.from_parameters(params, **changes)
     refs = tuple(float(controller.get(name, 0.0)) for name in REFERENCES)
-    y0 = list(state_from_euler(*(float(body.get(n, 0.0)) for n in INITIAL_STATE[:6]),
-                               *(float(body.get(n, 0.0)) for n in INITIAL_STATE[6:])))
+    y0 = list(
+        state_from_euler(
+            *(float(body.get(n, 0.0)) for n in INITIAL_STATE[:6]),
+            *(float(body.get(n, 0.0)) for n in INITIAL_STATE[6:]),
+        )
+    )
     y0 += [float(propulsion.get(f"w{i}_0", 0.0)) for i in range(1, 5)]
     return Setup(ClosedLoop(rigid, prop, ctl, refs), y0)
 
@@ -122,8 +172,15 @@ def outputs(setup: Setup, y) -> list[float]:
     return [*y[0:3], phi, theta, psi, *y[3:6], *y[10:13], *euler_rates(y), *y[13:17], *V]
 
 
-def solve_reference(settings: dict, times, events=(), rtol: float = 1e-10, atol: float = 1e-12,
-                    method: str = "DOP853", base: Parameters | None = None) -> dict[str, np.ndarray]:
+def solve_reference(
+    settings: dict,
+    times,
+    events=(),
+    rtol: float = 1e-10,
+    atol: float = 1e-12,
+    method: str = "DOP853",
+    base: Parameters | None = None,
+) -> dict[str, np.ndarray]:
     """OUTPUTS at `times` [s] (increasing, from the start time), as columns named like the CSV's."""
     times = np.asarray(times, dtype=float)
     setup = configure(settings, base)
@@ -142,8 +199,15 @@ def solve_reference(settings: dict, times, events=(), rtol: float = 1e-10, atol:
                 apply_event(setup, values)
         inside = times[(times > t) & (times <= t_end)]
         if t_end > t:
-            sol = solve_ivp(setup.loop.derivatives, (t, t_end), y, method=method, rtol=rtol, atol=atol,
-                            t_eval=inside if len(inside) else None)
+            sol = solve_ivp(
+                setup.loop.derivatives,
+                (t, t_end),
+                y,
+                method=method,
+                rtol=rtol,
+                atol=atol,
+                t_eval=inside if len(inside) else None,
+            )
             if not sol.success:
                 raise RuntimeError(f"reference solver failed at t = {sol.t[-1]:.6g} s: {sol.message}")
             for j in range(len(inside)):
