@@ -152,24 +152,24 @@ class RigidBody:
         n = max(1, math.ceil(h / self.max_substep - 1e-9))
         dt = h / n
         f = self.derivatives
+        half, sixth = 0.5 * dt, dt / 6.0
         for _ in range(n):
             k1 = f(s, w)
-            k2 = f(tuple(si + 0.5 * dt * ki for si, ki in zip(s, k1)), w)
-            k3 = f(tuple(si + 0.5 * dt * ki for si, ki in zip(s, k2)), w)
-            k4 = f(tuple(si + dt * ki for si, ki in zip(s, k3)), w)
-            s = tuple(
-                si + dt / 6.0 * (a + 2.0 * b + 2.0 * c + d) for si, a, b, c, d in zip(s, k1, k2, k3, k4)
+            k2 = f([si + half * ki for si, ki in zip(s, k1)], w)
+            k3 = f([si + half * ki for si, ki in zip(s, k2)], w)
+            k4 = f([si + dt * ki for si, ki in zip(s, k3)], w)
+            s = self._normalized(
+                [si + sixth * (a + 2.0 * (b + c) + d) for si, a, b, c, d in zip(s, k1, k2, k3, k4)]
             )
-            s = self._normalized(s)
         return s
 
-    def _normalized(self, s: State) -> State:
+    def _normalized(self, s: list) -> State:
         q0, q1, q2, q3 = s[6], s[7], s[8], s[9]
         n = 1.0 / math.sqrt(q0 * q0 + q1 * q1 + q2 * q2 + q3 * q3)
-        s = s[:6] + (q0 * n, q1 * n, q2 * n, q3 * n) + s[10:]
+        s[6], s[7], s[8], s[9] = q0 * n, q1 * n, q2 * n, q3 * n
         if self.ground and s[2] < 0.0:
-            s = (s[0], s[1], 0.0, 0.0, 0.0, max(s[5], 0.0)) + s[6:]
-        return s
+            s[2], s[3], s[4], s[5] = 0.0, 0.0, 0.0, max(s[5], 0.0)
+        return tuple(s)
 
     def gyro_torque(self, s: State, w) -> float:
         """Magnitude of the rotor gyroscopic torque Jr Omega (q, -p, 0) [N m]."""
