@@ -1,0 +1,171 @@
+"""Build the three pythonfmu FMUs: Propulsion.fmu, RigidBody.fmu and Controller.fmu.
+
+Each FMU carries its physics under names no host or other FMU uses: all pythonfmu FMUs in a
+process share one interpreter, and an FMU imports the first module of a name it finds. For an FMU
+whose sources hash to H (first 12 hex digits h), resources/ holds
+
+    quadcosim_<fmu>_fmu_<h>.py          the slave script (fmus/quadcosim_<fmu>_fmu.py)
+    _quadcosim_<fmu>_<h>/__init__.py    SOURCE_HASH = H, VERSION
+    _quadcosim_<fmu>_<h>/slave_base.py  fmus/slave_base.py
+    _quadcosim_<fmu>_<h>/components/    components/ (relative imports only)
+
+and the script's imports of `components` and `fmus.slave_base` are rewritten to that package.
+The GUID is a hash of H and the model name, so it changes exactly when the sources do.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import re
+import shutil
+import sys
+import tempfile
+import zipfile
+from dataclasses import dataclass
+from pathlib import Path
+
+import pythonfmu
+from fmpy import read_model_description
+from pythonfmu import FmuBuilder
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover
+    import tomli as tomllib
+
+from .documentation import index_html
+from .slave_base import fmu_guid
+
+REPO = Path(__file__).resolve().parent.parent
+FMUS_DIR = REPO / "fmus"
+COMPONENTS_DIR = REPO / "components"
+BUILD_DIR = FMUS_DIR / "build"
+
+_IMPORT = re.compile(r"^from (components|fmus\.slave_base)\b", re.MULTILINE)
+_LEFT_OVER = re.compile(r"^\s*(from|import)\s+(components|fmus)\b", re.MULTILINE)
+
+
+@dataclass(frozen=True)
+class Fmu:
+    """One FMU: its model name (the slave class and the file name) and its slave script."""
+
+    name: str
+    key: str  # lower-case name used in module names
+
+    @property
+    def script(self) -> Path:
+        return FMUS_DIR / f"quadcosim_{self.key}_fmu.py"
+
+
+FMUS = (Fmu("Propulsion", "propulsion"), Fmu("RigidBody", "rigid_body"), Fmu("Controller", "controller"))
+
+
+def _component_files() -> list[Path]:
+    return sorted(
+        path
+        for path in COMPONENTS_DIR.rglob("*")
+        if path.is_file() and "__pycache__" not in path.parts and path.suffix in (".py", ".toml")
+    )
+
+
+def sources(fmu: Fmu) -> list[Path]:
+    """The files an FMU is made from (its version hash covers exactly these)."""
+    shared = [FMUS_DIR / "slave_base.py", FMUS_DIR / "build.py", FMUS_DIR / "documentation.py"]
+    return [*_component_files(), *shared, fmu.script, REPO / "pyproject.toml"]
+
+
+def source_hash(fmu: Fmu) -> str:
+    """SHA-256 of the FMU's name, its sources (paths and contents) and the pythonfmu version."""
+    digest = hashlib.sha256(f"{fmu.name}\0pythonfmu {pythonfmu.__version__}\0".encode())
+    for path in sources(fmu):
+        digest.update(str(path.relative_to(REPO)).encode() + b"\0" + path.read_bytes() + b"\0")
+    return digest.hexdigest()
+
+
+def _version() -> str:
+    with open(REPO / "pyproject.toml", "rb") as f:
+        return tomllib.load(f)["project"]["version"]
+
+
+def _stage(fmu: Fmu, stage: Path, full_hash: str) -> tuple[Path, Path]:
+    """Write the script and the package an FMU carries into `stage`: (script, package)."""
+    h = full_hash[:12]
+    package = stage / f"_quadcosim_{fmu.key}_{h}"
+    shutil.copytree(COMPONENTS_DIR, package / "components", ignore=shutil.ignore_patterns("__pycache__"))
+    shutil.copy2(FMUS_DIR / "slave_base.py", package / "slave_base.py")
+    (package / "__init__.py").write_text(
+        f'"""Sources of {fmu.name}.fmu (written by fmus/build.py)."""\n\n'
+        f'SOURCE_HASH = "{full_hash}"\nVERSION = "{_version()}"\n'
+    )
+    text = fmu.script.read_text()
+    rewritten = _IMPORT.sub(lambda m: f"from {package.name}.{m.group(1).removeprefix('fmus.')}", text)
+    if _LEFT_OVER.search(rewritten):
+        raise RuntimeError(f"{fmu.script}: import components and fmus.slave_base only as 'from X import Y'")
+    script = stage / f"quadcosim_{fmu.key}_fmu_{h}.py"
+    script.write_text(rewritten)
+    return script, package
+
+
+def _forget(stage: Path, names: tuple[str, ...]) -> None:
+    """Drop the staged modules from this process, so that loading the FMU imports its own copy."""
+    for module in list(sys.modules):
+        if module.split(".")[0] in names:
+            del sys.modules[module]
+    sys.path[:] = [entry for entry in sys.path if Path(entry) != stage]
+
+
+def build_one(fmu: Fmu, out_dir: Path) -> Path:
+    """Write out_dir/<name>.fmu (atomically: a concurrent reader sees the old or the new file)."""
+    out_dir.mkdir(parents=True, exist_ok=True)
+    target = out_dir / f"{fmu.name}.fmu"
+    with (
+        tempfile.TemporaryDirectory(prefix="quadcosim-stage-") as stage_dir,
+        tempfile.TemporaryDirectory(prefix=".building-", dir=out_dir) as work_dir,
+    ):
+        stage = Path(stage_dir)
+        script, package = _stage(fmu, stage, source_hash(fmu))
+        try:
+            built = Path(FmuBuilder.build_FMU(script, dest=work_dir, project_files=[package]))
+        finally:
+            _forget(stage, (script.stem, package.name))
+        with zipfile.ZipFile(built, "a") as archive:
+            archive.writestr("documentation/index.html", index_html(read_model_description(built)))
+        os.replace(built, target)
+    return target
+
+
+def is_stale(fmu: Fmu, out_dir: Path = BUILD_DIR) -> bool:
+    """True when out_dir/<name>.fmu is missing, older than a source, or of other sources (GUID)."""
+    target = Path(out_dir) / f"{fmu.name}.fmu"
+    if not target.is_file():
+        return True
+    if target.stat().st_mtime < max(path.stat().st_mtime for path in sources(fmu)):
+        return True
+    try:
+        guid = read_model_description(target).guid
+    except Exception:  # noqa: BLE001 - an unreadable FMU is rebuilt
+        return True
+    return guid != expected_guid(fmu)
+
+
+def expected_guid(fmu: Fmu) -> str:
+    """The GUID an FMU built from the current sources declares."""
+    return fmu_guid(fmu.name, source_hash(fmu))
+
+
+def build(out_dir: str | Path = BUILD_DIR, force: bool = False) -> dict[str, Path]:
+    """Write Propulsion.fmu, RigidBody.fmu and Controller.fmu into out_dir: {name: path}.
+
+    Without `force`, an FMU that is up to date with its sources is left as it is.
+    """
+    out_dir = Path(out_dir)
+    return {
+        fmu.name: build_one(fmu, out_dir) if force or is_stale(fmu, out_dir) else out_dir / f"{fmu.name}.fmu"
+        for fmu in FMUS
+    }
+
+
+def ensure_built(out_dir: str | Path = BUILD_DIR) -> dict[str, Path]:
+    """The FMUs, rebuilt first where missing or older than their sources: {name: path}."""
+    return build(out_dir, force=False)
