@@ -1,0 +1,405 @@
+"""Build PropulsionNative.fmu: the propulsion as a native FMI 2.0 co-simulation FMU written in C.
+
+One variable table (`variable_groups`, defaults from components/) gives everything the FMU
+declares: modelDescription.xml, the C header propulsion_model.h (value references, start values,
+names, kinds, GUID) that propulsion.c is compiled with, and documentation/index.html.
+`python -m fmus.native.build [--out DIR]` builds it; `build_native` does the same from Python.
+"""
+
+from __future__ import annotations
+
+import argparse
+import hashlib
+import html
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+import textwrap
+import uuid
+import xml.etree.ElementTree as ET
+import zipfile
+from dataclasses import dataclass
+from importlib.metadata import metadata
+from pathlib import Path
+
+import fmpy
+
+from components import phases
+from components.parameters import DEFAULT_FILE, Parameters, load_parameters
+from components.propulsion import DEFAULT_HYSTERESIS, SWITCHING_RULES
+from components.trim import phase_map
+
+HERE = Path(__file__).resolve().parent
+REPO = HERE.parents[1]
+C_SOURCE = HERE / "propulsion.c"
+HEADER_NAME = "propulsion_model.h"
+MODEL_IDENTIFIER = "PropulsionNative"
+DEFAULT_OUT = REPO / "fmus" / "build"
+#: Files whose change makes the FMU stale: the C code, this build, and the defaults' sources.
+SOURCES = (C_SOURCE, Path(__file__).resolve(), DEFAULT_FILE, *sorted((REPO / "components").glob("*.py")))
+
+N_ROTORS = 4
+DEFAULT_SWITCHING = SWITCHING_RULES[0]  # "phase": the paper's rule, Propulsion's default
+#: Log categories: C enum name, FMI name, what it logs. "logAll" switches every one.
+LOG_CATEGORIES = (
+    ("LOG_EVENTS", "logEvents", "initialization, reset, and every change of a rotor's model"),
+    ("LOG_STATUS_DISCARD", "logStatusDiscard", "status queries that return fmi2Discard"),
+    ("LOG_STATUS_ERROR", "logStatusError", "calls rejected with fmi2Error, naming the variable and value"),
+)
+#: SI base-unit exponents of every unit a variable uses.
+UNITS = {
+    "V": {"kg": 1, "m": 2, "s": -3, "A": -1},
+    "rad/s": {"s": -1, "rad": 1},
+    "rad/(s2.V)": {"kg": -1, "m": -2, "s": 1, "A": 1, "rad": 1},
+    "1/s": {"s": -1},
+}
+#: C kind of each (causality, variability): which states allow setting the variable.
+KINDS = {
+    ("input", "continuous"): "KIND_INPUT",
+    ("input", "discrete"): "KIND_INPUT",
+    ("output", "continuous"): "KIND_OUTPUT",
+    ("output", "discrete"): "KIND_OUTPUT",
+    ("parameter", "fixed"): "KIND_FIXED_PARAMETER",
+    ("parameter", "tunable"): "KIND_TUNABLE_PARAMETER",
+}
+TYPE_ORDER = ("Real", "Integer", "String")  # value references are numbered in this order
+
+
+class NativeBuildError(RuntimeError):
+    """The native FMU cannot be built; the message names the compiler or file at fault."""
+
+
+@dataclass(frozen=True)
+class Group:
+    """Variables of one meaning with consecutive value references, the first being VR_<macro> in C."""
+
+    macro: str
+    type: str  # "Real", "Integer" or "String"
+    causality: str
+    variability: str
+    unit: str | None  # None for Integer and String
+    variables: tuple[tuple[str, str, float | int | str | None], ...]  # (name, description, start)
+
+
+@dataclass(frozen=True)
+class Variable:
+    """One scalar variable; its value reference is its position in the table."""
+
+    name: str
+    description: str
+    start: float | int | str | None  # None for outputs (calculated)
+    group: Group
+
+
+def variable_groups(params: Parameters) -> tuple[Group, ...]:
+    """The FMU's variables in value-reference order, defaults from `params` (docs/fmu-variables.md)."""
+    rotors = range(1, N_ROTORS + 1)
+    models = tuple(enumerate(params.models, start=1))
+    phase_models = phase_map(params)
+    return (
+        Group("V", "Real", "input", "continuous", "V", tuple(
+            (f"V{i}", f"commanded voltage of motor {i}, clamped to [0, V_max] inside", 0.0) for i in rotors)),
+        Group("W", "Real", "output", "continuous", "rad/s", tuple(
+            (f"w{i}", f"speed of rotor {i}", None) for i in rotors)),
+        Group("W0", "Real", "parameter", "fixed", "rad/s", tuple(
+            (f"w{i}_0", f"initial speed of rotor {i}", 0.0) for i in rotors)),
+        Group("V_MAX", "Real", "parameter", "tunable", "V", (
+            ("V_max", "supply voltage: the motor voltages are clamped to [0, V_max]", params.V_max),)),
+        Group("HYSTERESIS", "Real", "parameter", "fixed", "rad/s", (
+            ("hysteresis", "band of the speed rule: how far past the midpoint between two operating "
+             "speeds a rotor goes before it changes model", DEFAULT_HYSTERESIS),)),
+        Group("SPEED", "Real", "parameter", "fixed", "rad/s", tuple(
+            (f"speed{m}", f"operating speed of model {m} (Table 4: {model.rpm:g} rpm)", model.speed)
+            for m, model in models)),
+        Group("K", "Real", "parameter", "fixed", "rad/(s2.V)", tuple(
+            (f"K{m}", f"input gain of model {m} (Table 5)", model.K) for m, model in models)),
+        Group("A", "Real", "parameter", "fixed", "1/s", tuple(
+            (f"a{m}", f"pole of model {m} (Table 5)", model.a) for m, model in models)),
+        Group("PHASE", "Integer", "input", "discrete", None, (
+            ("phase", f"commanded movement phase 1..{len(phases.PHASES)} (Table 1: "
+             + ", ".join(f"{p} {name}" for p, name in phases.NAMES.items()) + ")", phases.HOVER),)),
+        Group("MODEL", "Integer", "output", "discrete", None, tuple(
+            (f"model{i}", f"Table 5 model (1..{len(models)}) rotor {i} used over the last step", None)
+            for i in rotors)),
+        Group("PHASE_MAP", "Integer", "parameter", "fixed", None, tuple(
+            (f"phase{p}_model{i}", f"Table 5 model of rotor {i} in phase {p} ({phases.NAMES[p]})",
+             phase_models[p - 1][i - 1])
+            for p in phases.PHASES for i in rotors)),
+        Group("SWITCHING", "String", "parameter", "fixed", None, (
+            ("switching", "model switching rule: " + ", ".join(SWITCHING_RULES), DEFAULT_SWITCHING),)),
+    )
+
+
+def variables(groups: tuple[Group, ...]) -> tuple[Variable, ...]:
+    """The table flattened; checks the order the C code relies on (Reals, Integers, Strings)."""
+    order = [TYPE_ORDER.index(group.type) for group in groups]
+    if order != sorted(order):
+        raise NativeBuildError("variable table: groups must be Real, then Integer, then String")
+    return tuple(Variable(name, text, start, group)
+                 for group in groups for name, text, start in group.variables)
+
+
+def _number(value: float | int) -> str:
+    """A start value as text that C and XML read back to the same double (shortest round trip)."""
+    return repr(float(value)) if isinstance(value, float) else str(value)
+
+
+def _dependencies(table: tuple[Variable, ...], names) -> str:
+    """ModelStructure dependency list: 1-based indices of `names`, in increasing order."""
+    index = {variable.name: k for k, variable in enumerate(table, start=1)}
+    return " ".join(str(k) for k in sorted(index[name] for name in names))
+
+
+def model_description(table: tuple[Variable, ...], guid: str) -> str:
+    """modelDescription.xml of the FMU."""
+    about = metadata("quadcosim")
+    root = ET.Element("fmiModelDescription", {
+        "fmiVersion": "2.0",
+        "modelName": MODEL_IDENTIFIER,
+        "guid": guid,
+        "description": "Four first-order DC motors switched between the models of Table 5 "
+                       "(native C twin of Propulsion.fmu)",
+        "author": about["Author"],
+        "version": about["Version"],
+        "license": about["License"],
+        "generationTool": "quadcosim fmus/native/build.py",
+        "variableNamingConvention": "flat",
+        "numberOfEventIndicators": "0",
+    })
+    cosim = ET.SubElement(root, "CoSimulation", {
+        "modelIdentifier": MODEL_IDENTIFIER,
+        "needsExecutionTool": "false",
+        "canHandleVariableCommunicationStepSize": "true",
+        "canInterpolateInputs": "false",
+        "maxOutputDerivativeOrder": "0",
+        "canRunAsynchronuously": "false",
+        "canBeInstantiatedOnlyOncePerProcess": "false",
+        "canNotUseMemoryManagementFunctions": "false",
+        "canGetAndSetFMUstate": "true",
+        "canSerializeFMUstate": "true",
+        "providesDirectionalDerivative": "false",
+    })
+    ET.SubElement(ET.SubElement(cosim, "SourceFiles"), "File", {"name": C_SOURCE.name})
+    units = ET.SubElement(root, "UnitDefinitions")
+    for name in sorted({variable.group.unit for variable in table} - {None}):
+        ET.SubElement(ET.SubElement(units, "Unit", {"name": name}), "BaseUnit",
+                      {key: str(value) for key, value in UNITS[name].items()})
+    categories = ET.SubElement(root, "LogCategories")
+    for _, name, text in LOG_CATEGORIES + (("", "logAll", "all of the above"),):
+        ET.SubElement(categories, "Category", {"name": name, "description": text})
+    ET.SubElement(root, "DefaultExperiment", {"startTime": "0.0", "stopTime": "1.0", "stepSize": "0.001"})
+    model_variables = ET.SubElement(root, "ModelVariables")
+    for vr, variable in enumerate(table):
+        group = variable.group
+        attributes = {"name": variable.name, "valueReference": str(vr), "description": variable.description,
+                      "causality": group.causality, "variability": group.variability}
+        if group.causality == "output":
+            attributes["initial"] = "calculated"
+        element = ET.SubElement(model_variables, "ScalarVariable", attributes)
+        typed = {}
+        if group.unit is not None:
+            typed["unit"] = group.unit
+        if variable.start is not None:
+            typed["start"] = variable.start if group.type == "String" else _number(variable.start)
+        ET.SubElement(element, group.type, typed)
+    structure = ET.SubElement(root, "ModelStructure")
+    outputs = ET.SubElement(structure, "Outputs")
+    initial = ET.SubElement(structure, "InitialUnknowns")
+    speeds = [variable.name for variable in table if variable.group.macro == "SPEED"]
+    for i in range(1, N_ROTORS + 1):
+        for output, knowns in (
+            (f"w{i}", [f"w{i}_0"]),
+            (f"model{i}", ["phase", "switching", f"w{i}_0", *speeds,
+                           *(f"phase{p}_model{i}" for p in phases.PHASES)]),
+        ):
+            index = _dependencies(table, [output])
+            ET.SubElement(outputs, "Unknown", {"index": index, "dependencies": ""})
+            ET.SubElement(initial, "Unknown", {"index": index, "dependencies": _dependencies(table, knowns)})
+    # Outputs and InitialUnknowns must be ordered by index.
+    for parent in (outputs, initial):
+        parent[:] = sorted(parent, key=lambda unknown: int(unknown.get("index")))
+    ET.indent(root)
+    return '<?xml version="1.0" encoding="UTF-8"?>\n' + ET.tostring(root, encoding="unicode") + "\n"
+
+
+def _c_string(text: str) -> str:
+    return '"' + text.replace("\\", "\\\\").replace('"', '\\"') + '"'
+
+
+def _c_array(kind: str, name: str, size: str, items) -> str:
+    """A static const C array, several items a line (items contain no spaces)."""
+    body = textwrap.fill(", ".join(items), width=100, initial_indent="    ", subsequent_indent="    ",
+                         break_long_words=False, break_on_hyphens=False)
+    return f"static const {kind} {name}[{size}] = {{\n{body}\n}};\n"
+
+
+def c_header(table: tuple[Variable, ...], guid: str) -> str:
+    """propulsion_model.h: the table as C (value references, kinds, names, starts, enums)."""
+    by_type = {kind: [v for v in table if v.group.type == kind] for kind in TYPE_ORDER}
+    first = {}
+    for vr, variable in enumerate(table):
+        first.setdefault(variable.group, vr)
+    lines = [
+        f"/* {HEADER_NAME}: written by fmus/native/build.py from its variable table; do not edit. */",
+        "#ifndef PROPULSION_MODEL_H",
+        "#define PROPULSION_MODEL_H",
+        "",
+        f"#define MODEL_GUID {_c_string(guid)}",
+        f"#define N_ROTORS {N_ROTORS}",
+        f"#define N_MODELS {sum(v.group.macro == 'SPEED' for v in table)}",
+        f"#define N_PHASES {len(phases.PHASES)}",
+        f"#define N_VARIABLES {len(table)}",
+        f"#define N_REALS {len(by_type['Real'])}  /* Reals have value references 0 .. N_REALS-1 */",
+        f"#define VR_FIRST_INTEGER {len(by_type['Real'])}",
+        f"#define N_INTEGERS {len(by_type['Integer'])}",
+        "",
+        "/* First value reference of each group; the group's k-th variable (0-based) is VR_<group> + k.",
+        "   phaseP_modelI is VR_PHASE_MAP + (P-1)*N_ROTORS + (I-1). */",
+    ]
+    for group, vr in first.items():
+        names = [name for name, _, _ in group.variables]
+        span = names[0] if len(names) == 1 else f"{names[0]}..{names[-1]}"
+        unit = f" [{group.unit}]" if group.unit else ""
+        lines.append(f"#define VR_{group.macro} {vr}  /* {span}{unit}, {group.type} {group.causality} */")
+    kinds = sorted(set(KINDS.values()), key=list(KINDS.values()).index)
+    rules = [f"RULE_{rule.upper()}" for rule in SWITCHING_RULES]
+    lines += [
+        "",
+        "/* Which states allow setting a variable (modelDescription causality and variability). */",
+        f"typedef enum {{ {', '.join(kinds)} }} Kind;",
+        "/* The switching rules, as the String parameter `switching` names them. */",
+        f"typedef enum {{ {', '.join(rules)}, N_RULES }} Rule;",
+        "/* Log categories; \"logAll\" stands for all of them. */",
+        f"typedef enum {{ {', '.join(c for c, _, _ in LOG_CATEGORIES)}, N_CATEGORIES }} Category;",
+        f"#define RULE_START RULE_{DEFAULT_SWITCHING.upper()}",
+        "",
+        _c_array("char *const", "VARIABLE_NAMES", "N_VARIABLES", (_c_string(v.name) for v in table)),
+        _c_array("Kind", "VARIABLE_KIND", "N_VARIABLES",
+                 (KINDS[v.group.causality, v.group.variability] for v in table)),
+        "/* Start values by value reference; outputs (calculated at initialization) hold 0 here. */",
+        _c_array("double", "REAL_START", "N_REALS",
+                 (_number(0.0 if v.start is None else v.start) for v in by_type["Real"])),
+        _c_array("int", "INTEGER_START", "N_INTEGERS",
+                 (_number(0 if v.start is None else v.start) for v in by_type["Integer"])),
+        _c_array("char *const", "RULE_NAMES", "N_RULES", map(_c_string, SWITCHING_RULES)),
+        _c_array("char *const", "CATEGORY_NAMES", "N_CATEGORIES",
+                 (_c_string(name) for _, name, _ in LOG_CATEGORIES)),
+        "#endif",
+        "",
+    ]
+    return "\n".join(lines)
+
+
+def documentation(table: tuple[Variable, ...]) -> str:
+    """documentation/index.html: what the FMU does and its variables with units."""
+    rows = "\n".join(
+        "<tr>" + "".join(f"<td>{html.escape(str(cell))}</td>" for cell in (
+            v.name, v.group.type, v.group.causality, v.group.variability,
+            "" if v.start is None else v.start, v.group.unit or "-", v.description)) + "</tr>"
+        for v in table)
+    return f"""<!DOCTYPE html>
+<html lang="en"><head><meta charset="utf-8"><title>{MODEL_IDENTIFIER}</title></head>
+<body>
+<h1>{MODEL_IDENTIFIER}</h1>
+<p>The four DC motors of the quadcosim quadrotor, w' = -a w + K V for each rotor, switched between
+the models (K, a) of Table 5 by the rule <code>switching</code> (<code>phase</code>: the commanded
+movement phase picks each rotor's model; <code>speed</code>: the model whose operating speed is nearest
+the rotor's, with hysteresis; <code>interpolated</code>: K and a linear in speed). At the start of each
+step each rotor picks its model, then advances exactly: with V clamped to [0, V_max] and
+w_ss = K V / a, w &larr; max(w_ss + (w - w_ss) exp(-a h), 0). Outputs have no direct feedthrough.
+Native C twin of the pythonfmu <code>Propulsion.fmu</code>; source in <code>sources/</code>.</p>
+<table border="1">
+<tr><th>name</th><th>type</th><th>causality</th><th>variability</th><th>start</th><th>unit</th>
+<th>description</th></tr>
+{rows}
+</table>
+</body></html>
+"""
+
+
+def fmu_guid(c_source: str, table: tuple[Variable, ...]) -> str:
+    """GUID from a hash of the C source, the header and the description: changes only with them."""
+    text = c_source + c_header(table, "") + model_description(table, "")
+    digest = hashlib.sha256(text.encode("utf-8")).hexdigest()
+    return "{" + str(uuid.uuid5(uuid.NAMESPACE_URL, f"quadcosim/{MODEL_IDENTIFIER}/{digest}")) + "}"
+
+
+def _compile(source_dir: Path, library: Path) -> None:
+    """Compile sources/propulsion.c into `library` with $CC (default gcc), warnings as errors."""
+    compiler = os.environ.get("CC", "gcc")
+    if shutil.which(compiler) is None:
+        raise NativeBuildError(f"C compiler {compiler!r} not found: install gcc or set CC to a C compiler")
+    headers = Path(fmpy.__file__).parent / "c-code"
+    command = [
+        compiler, "-shared", "-fPIC", "-O2", "-Wall", "-Wextra", "-Werror", "-std=c99",
+        "-ffp-contract=off",  # no fused multiply-add: the same roundings as components/propulsion.py
+        "-fvisibility=hidden",  # export the fmi2 functions only
+        "-I", str(headers), "-I", str(source_dir), "-o", str(library), str(source_dir / C_SOURCE.name), "-lm",
+    ]
+    library.parent.mkdir(parents=True)
+    result = subprocess.run(command, capture_output=True, text=True)
+    if result.returncode != 0 or result.stderr.strip():
+        lines = result.stderr.strip().splitlines() or [f"exit status {result.returncode}"]
+        first = next((line for line in lines if "error" in line), lines[0])
+        raise NativeBuildError(f"{compiler} could not compile {C_SOURCE}: {first}")
+
+
+def _zip(root: Path, fmu: Path) -> None:
+    """Zip the directory `root` into `fmu` (fixed timestamps, atomic replace)."""
+    partial = fmu.with_suffix(".fmu.partial")
+    with zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as archive:
+        for path in sorted(p for p in root.rglob("*") if p.is_file()):
+            info = zipfile.ZipInfo(path.relative_to(root).as_posix(), date_time=(1980, 1, 1, 0, 0, 0))
+            info.external_attr = 0o644 << 16
+            archive.writestr(info, path.read_bytes(), zipfile.ZIP_DEFLATED)
+    os.replace(partial, fmu)
+
+
+def is_up_to_date(fmu: Path) -> bool:
+    """True when `fmu` exists and is newer than every source it is built from."""
+    return fmu.exists() and fmu.stat().st_mtime > max(source.stat().st_mtime for source in SOURCES)
+
+
+def build_native(out_dir: Path | str = DEFAULT_OUT) -> Path:
+    """Build `out_dir`/PropulsionNative.fmu unless it is newer than its sources; returns its path."""
+    out_dir = Path(out_dir)
+    fmu = out_dir / f"{MODEL_IDENTIFIER}.fmu"
+    if is_up_to_date(fmu):
+        return fmu
+    table = variables(variable_groups(load_parameters()))
+    c_source = C_SOURCE.read_text(encoding="utf-8")
+    guid = fmu_guid(c_source, table)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory(prefix="propulsion-native-") as tmp:
+        root = Path(tmp)
+        sources = root / "sources"
+        sources.mkdir()
+        (sources / C_SOURCE.name).write_text(c_source, encoding="utf-8")
+        (sources / HEADER_NAME).write_text(c_header(table, guid), encoding="utf-8")
+        library = f"{MODEL_IDENTIFIER}{fmpy.sharedLibraryExtension}"
+        _compile(sources, root / "binaries" / fmpy.platform / library)
+        (root / "modelDescription.xml").write_text(model_description(table, guid), encoding="utf-8")
+        (root / "documentation").mkdir()
+        (root / "documentation" / "index.html").write_text(documentation(table), encoding="utf-8")
+        _zip(root, fmu)
+    return fmu
+
+
+def main(argv: list[str] | None = None) -> int:
+    """`python -m fmus.native.build [--out DIR]`: build the FMU, print its path."""
+    parser = argparse.ArgumentParser(prog="python -m fmus.native.build", description=__doc__.splitlines()[0])
+    parser.add_argument("--out", type=Path, default=DEFAULT_OUT,
+                        help=f"output folder (default {DEFAULT_OUT})")
+    args = parser.parse_args(argv)
+    try:
+        print(build_native(args.out))
+    except NativeBuildError as error:
+        print(f"error: {error}", file=sys.stderr)
+        return 2
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
