@@ -676,6 +676,6 @@ def test_runs_in_libcosimpy_like_the_reference(fmu, vr):
     w = observer.last_real_values(index, [vr[f"w{i}"] for i in ROTORS])
     models = observer.last_integer_values(index, [vr[f"model{i}"] for i in ROTORS])
     w_ref, models_ref = reference_run("speed", (195.0,) * 4, [(V, 8, 0.001)] * 200)[-1]
-    assert max(abs(a - b) for a, b in zip(w, w_ref)) <= 1e-9
+    assert max(abs(a - b) for a, b in zip(w, w_ref)) <= 1e-12  # h comes from ns: off by an ulp
     assert tuple(models) == models_ref
 
