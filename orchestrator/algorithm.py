@@ -1,0 +1,270 @@
+"""Master algorithms: they move values between slaves and step them, nothing else.
+
+Every algorithm keeps the coupled system consistent at each communication point t_k: the
+outputs of instances without feedthrough are those of their state at t_k, and the instances with
+feedthrough have been given their inputs at t_k and asked for their outputs, in stepping order
+(`communicate`). Then a step:
+  - Gauss-Seidel: in stepping order (coupling.py), each instance gets its inputs from the latest
+    outputs (of t_k+1 for the instances that already stepped), steps, and its outputs are read;
+  - Jacobi: every instance gets its inputs from the outputs of t_k, all step, all outputs are read;
+  - adaptive: Gauss-Seidel steps with the step size chosen by step doubling: one step of H and two
+    of H/2 from the same saved FMU states; the difference of the exchanged variables, scaled by
+    atol + rtol |x|, is the error estimate. A step with error > 1 is rolled back through
+    fmi2SetFMUstate and retried smaller (`rejected_steps`). The two half steps are kept.
+Step multiples (fixed-step masters): an instance with multiple m steps every m-th macro step over
+m h, with its inputs held from its own communication point; its outputs change only at its own
+communication points (zero-order hold, like a digital controller sampled at 1/(m h)).
+"""
+
+from __future__ import annotations
+
+import ctypes
+import math
+from math import lcm
+
+import numpy as np
+
+from .coupling import Node
+from .errors import RunError, UserError
+
+MASTERS = ("gauss-seidel", "jacobi", "adaptive")
+
+
+class Algorithm:
+    """Common set-up: the nodes in stepping order and the macro step."""
+
+    name = ""
+
+    def __init__(self):
+        self.nodes: list[Node] = []
+        self.rejected_steps = 0
+        self.steps = 0
+
+    def setup(
+        self, nodes: list[Node], start: float, stop: float, step: float, multiples: dict[int, int]
+    ) -> None:
+        """Bind to the nodes (in stepping order); `multiples` maps node index to its step multiple."""
+        self.nodes = nodes
+        self.start, self.stop, self.step = start, stop, step
+        self.multiples = [multiples.get(node.index, 1) for node in nodes]
+
+    def initialize(self) -> None:
+        """After initialisation mode: read every output, then make the feedthrough consistent."""
+        for node in self.nodes:
+            node.slave.get_outputs()
+        self.communicate()
+
+    def communicate(self) -> None:
+        """Feedthrough instances at their communication point: set inputs, read outputs, in order."""
+        for node in self.nodes:
+            if node.feedthrough:
+                node.pull()
+                node.slave.set_inputs()
+                node.slave.get_outputs()
+
+    def do_step(self, t: float, limit: float) -> float:
+        """Advance the system from t (never beyond `limit`); returns the new time."""
+        raise NotImplementedError
+
+
+class FixedStep(Algorithm):
+    """Gauss-Seidel or Jacobi with a fixed macro step and per-instance step multiples.
+
+    The work of each macro step is precomputed per phase n mod lcm(multiples) as tuples of
+    bound methods, so the step loop does no look-ups.
+    """
+
+    def __init__(self, jacobi: bool = False):
+        super().__init__()
+        self.jacobi = jacobi
+        self.name = "jacobi" if jacobi else "gauss-seidel"
+
+    def setup(self, nodes, start, stop, step, multiples):
+        super().setup(nodes, start, stop, step, multiples)
+        n_steps = round((stop - start) / step)
+        if n_steps < 1 or abs(start + n_steps * step - stop) > 1e-9 * max(1.0, abs(stop)):
+            raise UserError(
+                f"stop time {stop:g} s is not a whole number of steps of {step:g} s from {start:g} s"
+            )
+        self.n_steps = n_steps
+        self.n = 0
+        self.period = lcm(*self.multiples)
+        if self.period > 10_000:
+            raise UserError(f"step multiples {self.multiples} repeat only every {self.period} steps")
+        self.plan = [self._phase(p) for p in range(self.period)]
+
+    def _phase(self, p: int):
+        """(input transfers before any step, steps, work after the steps) of macro steps n = p mod period."""
+        pulls, steps, gets, after = [], [], [], []
+        changed: set[int] = set()  # Gauss-Seidel: nodes whose outputs are already those of t_k+1
+        for k, node in enumerate(self.nodes):
+            m = self.multiples[k]
+            if p % m:
+                continue
+            slave = node.slave
+            read_now = not node.feedthrough and m == 1
+            if self.jacobi:  # every input from t_k: all set before anyone steps
+                if not node.feedthrough:
+                    pulls.append((node.pull, slave.set_inputs))
+                steps.append((None, None, slave.do_step, None, m))
+                if read_now:
+                    gets.append(slave.get_outputs)
+            else:
+                # feedthrough instances got their inputs in `communicate`; again only if a source moved on
+                repull = not node.feedthrough or bool(node.sources & changed)
+                steps.append(
+                    (
+                        node.pull if repull else None,
+                        slave.set_inputs if repull else None,
+                        slave.do_step,
+                        slave.get_outputs if read_now else None,
+                        m,
+                    )
+                )
+                if read_now:
+                    changed.add(node.index)
+        q = (p + 1) % self.period
+        for k, node in enumerate(self.nodes):  # a slower instance's outputs change at its own next point
+            if not node.feedthrough and self.multiples[k] > 1 and q % self.multiples[k] == 0:
+                after.append(node.slave.get_outputs)
+        for k, node in enumerate(self.nodes):
+            if node.feedthrough and q % self.multiples[k] == 0:
+                after += [node.pull, node.slave.set_inputs, node.slave.get_outputs]
+        return tuple(pulls), tuple(steps), tuple(gets + after)
+
+    def communicate(self) -> None:
+        for k, node in enumerate(self.nodes):
+            if node.feedthrough and self.n % self.multiples[k] == 0:
+                node.pull()
+                node.slave.set_inputs()
+                node.slave.get_outputs()
+
+    def do_step(self, t: float, limit: float) -> float:
+        n, h = self.n, self.step
+        pulls, steps, after = self.plan[n % self.period]
+        for pull, put in pulls:
+            pull()
+            put()
+        left = self.n_steps - n
+        for pull, put, step, get, m in steps:
+            if pull is not None:
+                pull()
+                put()
+            step(t, h * m if m <= left else h * left)
+            if get is not None:
+                get()
+        for f in after:
+            f()
+        self.n = n + 1
+        self.steps += 1
+        return self.start + self.n * h
+
+
+class Adaptive(Algorithm):
+    """Gauss-Seidel with the communication step chosen by step doubling and rollback of rejects."""
+
+    name = "adaptive"
+
+    def __init__(
+        self, rtol: float = 1e-4, atol: float = 1e-6, min_step: float = 1e-7, max_step: float | None = None
+    ):
+        super().__init__()
+        self.rtol, self.atol, self.min_step, self.max_step = rtol, atol, min_step, max_step
+
+    def setup(self, nodes, start, stop, step, multiples):
+        if any(m != 1 for m in multiples.values()):
+            raise UserError(
+                "the adaptive master steps every instance together: step multiples need "
+                "--master gauss-seidel or jacobi"
+            )
+        missing = [n.slave.name for n in nodes if not n.slave.info.can_get_and_set_state]
+        if missing:
+            raise UserError(
+                "--master adaptive rolls back rejected steps through fmi2GetFMUstate/fmi2SetFMUstate, which "
+                + ", ".join(
+                    f"{name} ({next(n.slave.info.label() for n in nodes if n.slave.name == name)})"
+                    for name in missing
+                )
+                + " does not offer (canGetAndSetFMUstate is false); use --master gauss-seidel or jacobi"
+            )
+        super().setup(nodes, start, stop, step, multiples)
+        self.h = step
+        self.max_step = self.max_step or 100.0 * step
+        self.states = [None] * len(nodes)
+        buffers = [b.values for node in nodes for b in node.slave.inputs + node.slave.outputs]
+        self.buffers = [(b, type(b)(), ctypes.sizeof(b)) for b in buffers]
+        links = [(src, i) for node in nodes for _, _, src, i, *_ in node.copies + node.conversions]
+        self.watch = []  # (view of a Real output buffer, indices of its connected outputs)
+        for node in nodes:
+            real = node.slave.output_batch("Real")
+            used = sorted({i for src, i in links if real is not None and src is real.values})
+            if used:
+                self.watch.append((np.ctypeslib.as_array(real.values), np.array(used)))
+        self.h_used: list[float] = []
+
+    def _save(self):
+        for k, node in enumerate(self.nodes):
+            self.states[k] = node.slave.get_state(self.states[k])
+        for live, copy, size in self.buffers:
+            ctypes.memmove(copy, live, size)
+
+    def _restore(self, t: float):
+        for k, node in enumerate(self.nodes):
+            node.slave.set_state(self.states[k], t)
+        for live, copy, size in self.buffers:
+            ctypes.memmove(live, copy, size)
+
+    def _gauss_seidel(self, t: float, h: float):
+        for node in self.nodes:
+            if not node.feedthrough:
+                node.pull()
+                node.slave.set_inputs()
+            node.slave.do_step(t, h)
+            if not node.feedthrough:
+                node.slave.get_outputs()
+        self.communicate()
+
+    def _exchanged(self):
+        return np.concatenate([view[idx] for view, idx in self.watch]) if self.watch else np.zeros(0)
+
+    def do_step(self, t: float, limit: float) -> float:
+        while True:
+            H = min(self.h, limit - t)
+            if limit - (t + H) < 1e-3 * H:  # do not leave a sliver before the limit
+                H = limit - t
+            self._save()
+            self._gauss_seidel(t, H)
+            big = self._exchanged()
+            self._restore(t)
+            self._gauss_seidel(t, H / 2)
+            self._gauss_seidel(t + H / 2, H / 2)
+            small = self._exchanged()
+            scale = self.atol + self.rtol * np.maximum(np.abs(big), np.abs(small))
+            error = float(np.max(np.abs(big - small) / scale)) if big.size else 0.0
+            if not math.isfinite(error):
+                error = math.inf
+            factor = 0.9 / math.sqrt(error) if error > 0 else 2.0
+            if error <= 1.0:
+                self.h = min(self.max_step, H * min(2.0, factor))
+                self.steps += 1
+                self.h_used.append(H)
+                return t + H
+            if H <= self.min_step:
+                raise RunError(
+                    f"adaptive master: error estimate {error:.3g} x tolerance at t = {t:.9g} s with the "
+                    f"smallest step {self.min_step:g} s"
+                )
+            self._restore(t)
+            self.rejected_steps += 1
+            self.h = max(self.min_step, H * max(0.2, factor))
+
+
+def make_algorithm(master: str, rtol: float = 1e-4, atol: float = 1e-6) -> Algorithm:
+    """The algorithm of a --master name."""
+    if master == "gauss-seidel":
+        return FixedStep(jacobi=False)
+    if master == "jacobi":
+        return FixedStep(jacobi=True)
+    if master == "adaptive":
+        return Adaptive(rtol=rtol, atol=atol)
+    raise UserError(f"master {master!r}: expected one of {', '.join(MASTERS)}")

@@ -1,0 +1,279 @@
+"""One FMU instance, driven through fmpy's FMI 2.0 bindings with the standard's own call names.
+
+The hot path (`set_inputs`, `get_outputs`, `do_step`) calls the FMU's C functions directly with
+ctypes arrays built once by `configure`: one fmi2SetReal/fmi2SetInteger/fmi2SetBoolean per type
+and step over the connected inputs, one fmi2Get* per type over every output, no per-step
+allocation. Time spent inside the FMU's calls is summed in `time_ns`. The FMU is instantiated
+with logging on and a logger that keeps its last messages, so that an error quotes the FMU's own
+words. Any status worse than fmi2Warning raises SlaveError; after fmi2Error or fmi2Fatal the
+instance is only freed, never called again.
+"""
+
+from __future__ import annotations
+
+import ctypes
+from collections import deque
+from pathlib import Path
+from time import perf_counter_ns
+
+from fmpy import calloc, free
+from fmpy.fmi2 import (
+    FMU2Slave,
+    fmi2Boolean,
+    fmi2CallbackAllocateMemoryTYPE,
+    fmi2CallbackFreeMemoryTYPE,
+    fmi2CallbackFunctions,
+    fmi2CallbackLoggerTYPE,
+    fmi2FMUstate,
+    fmi2Integer,
+    fmi2Real,
+    fmi2String,
+    fmi2ValueReference,
+)
+
+from .errors import RunError
+from .fmu import FmuInfo, Variable, extract_fmu
+
+STATUS = ("fmi2OK", "fmi2Warning", "fmi2Discard", "fmi2Error", "fmi2Fatal", "fmi2Pending")
+_CTYPE = {"Real": fmi2Real, "Integer": fmi2Integer, "Enumeration": fmi2Integer, "Boolean": fmi2Boolean}
+_SETTER = {
+    "Real": "fmi2SetReal",
+    "Integer": "fmi2SetInteger",
+    "Enumeration": "fmi2SetInteger",
+    "Boolean": "fmi2SetBoolean",
+    "String": "fmi2SetString",
+}
+_GETTER = {
+    "Real": "fmi2GetReal",
+    "Integer": "fmi2GetInteger",
+    "Enumeration": "fmi2GetInteger",
+    "Boolean": "fmi2GetBoolean",
+    "String": "fmi2GetString",
+}
+
+try:  # fmpy's native proxy formats printf-style messages before they reach Python
+    from fmpy.logging import addLoggerProxy
+except Exception:  # pragma: no cover - platforms without fmpy's logging library
+    addLoggerProxy = None
+
+
+class SlaveError(RunError):
+    """An FMU call answered fmi2Discard, fmi2Error or fmi2Fatal (or instantiation failed)."""
+
+    def __init__(self, slave: Slave, function: str, status: int | None):
+        what = "failed" if status is None else f"returned {STATUS[status] if 0 <= status < 6 else status}"
+        super().__init__(f"{slave.name}: {function} at t = {slave.time:.9g} s {what}: {slave.last_message()}")
+        self.instance = slave.name
+        self.function = function
+        self.status = status
+        self.time = slave.time
+
+
+class Batch:
+    """Value references and values of one type, as ctypes arrays for one batched call."""
+
+    def __init__(self, variables: list[Variable]):
+        self.names = tuple(v.name for v in variables)
+        self.type = "Integer" if variables[0].type == "Enumeration" else variables[0].type
+        n = len(variables)
+        self.n = n
+        self.vr = (fmi2ValueReference * n)(*(v.value_reference for v in variables))
+        self.values = (_CTYPE[self.type] * n)()
+
+
+class Slave:
+    """An instance of an FMU: lifecycle, batched exchange, state, and values by name."""
+
+    def __init__(self, name: str, info: FmuInfo, keep_messages: int = 20):
+        self.name = name
+        self.info = info
+        self.time = 0.0  # current communication point [s]
+        self.time_ns = 0  # time spent inside this FMU's calls [ns]
+        self.messages: deque[tuple[int, str]] = deque(maxlen=keep_messages)
+        self.dead = False  # after fmi2Error or fmi2Fatal: only fmi2FreeInstance may follow
+        self.inputs: tuple[Batch, ...] = ()
+        self.outputs: tuple[Batch, ...] = ()
+        self._component = None
+        self._initialized = False
+        self._fmu = FMU2Slave(
+            guid=info.guid,
+            unzipDirectory=str(extract_fmu(info)),
+            modelIdentifier=info.model_identifier,
+            instanceName=name,
+        )
+        dll = self._fmu.dll
+        self._do_step_fn = dll.fmi2DoStep
+        self._callbacks = fmi2CallbackFunctions()
+        self._callbacks.logger = fmi2CallbackLoggerTYPE(self._log)
+        self._callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+        self._callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+        if addLoggerProxy is not None:
+            addLoggerProxy(ctypes.byref(self._callbacks))
+        self._set_calls: tuple = ()
+        self._get_calls: tuple = ()
+
+    # -- messages -------------------------------------------------------------------------
+    def _log(self, env, instance, status, category, message):
+        text = message.decode("utf-8", "replace") if message else ""
+        self.messages.append((status, " ".join(text.split())))
+
+    def last_message(self) -> str:
+        """The FMU's last logged messages of status Discard or worse (else its last message)."""
+        bad = [text for status, text in self.messages if status >= 2]
+        chosen = bad[-3:] if bad else [text for _, text in self.messages][-1:]
+        return " | ".join(chosen) if chosen else "(the FMU logged no message)"
+
+    # -- lifecycle ------------------------------------------------------------------------
+    def _call(self, function: str, *args) -> None:
+        """A non-hot-path FMI call by name; raises SlaveError on Discard, Error or Fatal."""
+        if self.dead:
+            raise RuntimeError(f"{self.name}: {function} called after a fatal error")
+        fn = getattr(self._fmu.dll, function)
+        t0 = perf_counter_ns()
+        status = fn(self._component, *args)
+        self.time_ns += perf_counter_ns() - t0
+        if status > 1:
+            self._fail(function, status)
+
+    def _fail(self, function: str, status: int):
+        if status >= 3:
+            self.dead = True
+        raise SlaveError(self, function, status)
+
+    def instantiate(self, start_time: float, stop_time: float | None) -> None:
+        """fmi2Instantiate (logging on) and fmi2SetupExperiment."""
+        fmu = self._fmu
+        self.time = start_time
+        resources = Path(fmu.unzipDirectory, "resources").as_uri().encode()
+        self._component = fmu.fmi2Instantiate(
+            self.name.encode(), 1, self.info.guid.encode(), resources, ctypes.byref(self._callbacks), 0, 1
+        )
+        if not self._component:
+            self._component = None
+            raise SlaveError(self, "fmi2Instantiate", None)
+        self._call(
+            "fmi2SetupExperiment",
+            0,
+            0.0,
+            start_time,
+            stop_time is not None,
+            0.0 if stop_time is None else stop_time,
+        )
+
+    def enter_initialization_mode(self) -> None:
+        self._call("fmi2EnterInitializationMode")
+
+    def exit_initialization_mode(self) -> None:
+        self._call("fmi2ExitInitializationMode")
+        self._initialized = True
+
+    def free(self) -> None:
+        """fmi2Terminate (when healthy) and fmi2FreeInstance; safe to call more than once."""
+        if self._component is None:
+            return
+        try:
+            if self._initialized and not self.dead:
+                status = self._fmu.dll.fmi2Terminate(self._component)
+                if status >= 3:
+                    self.dead = True
+            self._fmu.dll.fmi2FreeInstance(self._component)
+        finally:
+            self._component = None
+            self._fmu.freeLibrary()
+
+    # -- values by name (setup, events, tests) ---------------------------------------------
+    def set_value(self, name: str, value) -> None:
+        """Set one variable by name; `value` must already have the variable's Python type."""
+        v = self.info.variables[name]
+        vr = (fmi2ValueReference * 1)(v.value_reference)
+        if v.type == "String":
+            values = (fmi2String * 1)(str(value).encode("utf-8"))
+        else:
+            values = (_CTYPE[v.type] * 1)(value)
+        self._call(_SETTER[v.type], vr, 1, values)
+
+    def get_value(self, name: str):
+        """One variable's current value by name (float, int, bool or str)."""
+        v = self.info.variables[name]
+        vr = (fmi2ValueReference * 1)(v.value_reference)
+        if v.type == "String":
+            values = (fmi2String * 1)()
+            self._call(_GETTER[v.type], vr, 1, values)
+            return (values[0] or b"").decode("utf-8")
+        values = (_CTYPE[v.type] * 1)()
+        self._call(_GETTER[v.type], vr, 1, values)
+        return bool(values[0]) if v.type == "Boolean" else values[0]
+
+    # -- the hot path -----------------------------------------------------------------------
+    def configure(self, inputs: list[Variable], outputs: list[Variable]) -> None:
+        """Build the batches: `inputs` are set by `set_inputs`, `outputs` read by `get_outputs`."""
+        self.inputs = _batches(inputs)
+        self.outputs = _batches(outputs)
+        dll = self._fmu.dll
+        self._set_calls = tuple(
+            (getattr(dll, _SETTER[b.type]), b.vr, b.n, b.values, _SETTER[b.type]) for b in self.inputs
+        )
+        self._get_calls = tuple(
+            (getattr(dll, _GETTER[b.type]), b.vr, b.n, b.values, _GETTER[b.type]) for b in self.outputs
+        )
+
+    def input_batch(self, type_: str) -> Batch | None:
+        return next((b for b in self.inputs if b.type == type_), None)
+
+    def output_batch(self, type_: str) -> Batch | None:
+        return next((b for b in self.outputs if b.type == type_), None)
+
+    def set_inputs(self) -> None:
+        """One batched fmi2Set* per type over the configured inputs' current buffer values."""
+        c = self._component
+        for fn, vr, n, values, name in self._set_calls:
+            t0 = perf_counter_ns()
+            status = fn(c, vr, n, values)
+            self.time_ns += perf_counter_ns() - t0
+            if status > 1:
+                self._fail(name, status)
+
+    def get_outputs(self) -> None:
+        """One batched fmi2Get* per type into the output buffers."""
+        c = self._component
+        for fn, vr, n, values, name in self._get_calls:
+            t0 = perf_counter_ns()
+            status = fn(c, vr, n, values)
+            self.time_ns += perf_counter_ns() - t0
+            if status > 1:
+                self._fail(name, status)
+
+    def do_step(self, t: float, h: float) -> None:
+        """fmi2DoStep from t over h seconds; `time` becomes t + h when it succeeds."""
+        self.time = t
+        t0 = perf_counter_ns()
+        status = self._do_step_fn(self._component, t, h, 1)
+        self.time_ns += perf_counter_ns() - t0
+        if status > 1:
+            self._fail("fmi2DoStep", status)
+        self.time = t + h
+
+    # -- FMU state (for rollback) -------------------------------------------------------------
+    def get_state(self, state: fmi2FMUstate | None = None) -> fmi2FMUstate:
+        """fmi2GetFMUstate, reusing `state` when given (as FMI 2.0 allows)."""
+        state = fmi2FMUstate() if state is None else state
+        self._call("fmi2GetFMUstate", ctypes.byref(state))
+        return state
+
+    def set_state(self, state: fmi2FMUstate, time: float) -> None:
+        """fmi2SetFMUstate: back to the state saved at `time`."""
+        self._call("fmi2SetFMUstate", state)
+        self.time = time
+
+    def free_state(self, state: fmi2FMUstate) -> None:
+        if self._component is not None and not self.dead and state:
+            self._call("fmi2FreeFMUstate", ctypes.byref(state))
+
+
+def _batches(variables: list[Variable]) -> tuple[Batch, ...]:
+    groups: dict[str, list[Variable]] = {}
+    for v in variables:
+        kind = "Integer" if v.type == "Enumeration" else v.type
+        if kind in _CTYPE:
+            groups.setdefault(kind, []).append(v)
+    return tuple(Batch(vs) for vs in groups.values())

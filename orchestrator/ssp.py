@@ -1,0 +1,321 @@
+"""Systems as SSP 1.0 archives: `SystemStructure.ssd` plus the FMUs under `resources/`.
+
+Written: one ssd:Component per instance (source `resources/<file>.fmu`, connectors with their
+types and units), ssd:Connections, the units in ssd:Units, and start values as
+ssd:ParameterBindings, inline ssv:ParameterSets or `resources/<instance>.ssv` files.
+Read: the same, plus system-level parameter bindings (hierarchical names `instance.variable`,
+with `prefix`), connections in either direction (the FMUs' causalities decide), and
+ssc:LinearTransformation on connections. Nested systems, system connectors, signal dictionaries
+and parameter mappings are refused with a message. Before anything is extracted, every archive
+member is checked: `..`, absolute paths and symbolic links are refused.
+"""
+
+from __future__ import annotations
+
+import datetime
+import zipfile
+from pathlib import Path, PurePosixPath
+from urllib.parse import unquote, urlparse
+from xml.etree import ElementTree as ET
+
+from .errors import UserError
+from .fmu import cache_dir, extract_once, file_hash, read_fmu
+from .system import CheckedSystem, Connection, Endpoint, System
+
+SSD = "http://ssp-standard.org/SSP1/SystemStructureDescription"
+SSC = "http://ssp-standard.org/SSP1/SystemStructureCommon"
+SSV = "http://ssp-standard.org/SSP1/SystemStructureParameterValues"
+NAMESPACES = {"ssd": SSD, "ssc": SSC, "ssv": SSV}
+FMU_TYPE = "application/x-fmu-sharedlibrary"
+PARAMETER_SET_TYPE = "application/x-ssp-parameter-set"
+_TYPES = {
+    "Real": "Real",
+    "Integer": "Integer",
+    "Enumeration": "Integer",
+    "Boolean": "Boolean",
+    "String": "String",
+}
+
+for _prefix, _uri in NAMESPACES.items():
+    ET.register_namespace(_prefix, _uri)
+
+
+def _q(ns: str, tag: str) -> str:
+    return f"{{{ns}}}{tag}"
+
+
+# -- writing ------------------------------------------------------------------------------------
+def _value_element(parent: ET.Element, ns: str, kind: str, value) -> ET.Element:
+    if kind == "Real":
+        return ET.SubElement(parent, _q(ns, "Real"), value=repr(float(value)))
+    if kind == "Integer":
+        return ET.SubElement(parent, _q(ns, "Integer"), value=str(int(value)))
+    if kind == "Boolean":
+        return ET.SubElement(parent, _q(ns, "Boolean"), value="true" if value else "false")
+    return ET.SubElement(parent, _q(ns, "String"), value=str(value))
+
+
+def parameter_set(name: str, values: dict[str, object], types: dict[str, str]) -> ET.Element:
+    """An ssv:ParameterSet of `values` (variable -> value) with the variables' FMI types."""
+    root = ET.Element(_q(SSV, "ParameterSet"), version="1.0", name=name)
+    parameters = ET.SubElement(root, _q(SSV, "Parameters"))
+    for variable, value in values.items():
+        element = ET.SubElement(parameters, _q(SSV, "Parameter"), name=variable)
+        _value_element(element, SSV, _TYPES[types[variable]], value)
+    return root
+
+
+def write_ssp(checked: CheckedSystem, path: str | Path, ssv_files: bool = False) -> Path:
+    """Write the checked system as an SSP 1.0 archive; start values inline, or as .ssv files."""
+    system, infos = checked.system, checked.infos
+    path = Path(path)
+    resources: dict[str, str] = {}  # instance -> member name
+    used_names: dict[str, str] = {}  # member name -> sha256
+    for name, fmu in system.instances.items():
+        member = f"resources/{fmu.name}"
+        if member in used_names and used_names[member] != infos[name].sha256:
+            member = f"resources/{name}_{fmu.name}"
+        used_names[member] = infos[name].sha256
+        resources[name] = member
+    now = datetime.datetime.now(datetime.timezone.utc).replace(microsecond=0).isoformat()
+    root = ET.Element(
+        _q(SSD, "SystemStructureDescription"),
+        version="1.0",
+        name=system.name,
+        generationTool="quadcosim",
+        generationDateAndTime=now,
+    )
+    ssd_system = ET.SubElement(root, _q(SSD, "System"), name=system.name)
+    elements = ET.SubElement(ssd_system, _q(SSD, "Elements"))
+    units: dict[str, object] = {}
+    extra_files: dict[str, bytes] = {}
+    for name in system.instances:
+        info = infos[name]
+        component = ET.SubElement(
+            elements,
+            _q(SSD, "Component"),
+            name=name,
+            type=FMU_TYPE,
+            source=resources[name],
+            implementation="CoSimulation",
+        )
+        connectors = ET.SubElement(component, _q(SSD, "Connectors"))
+        for v in info.variables.values():
+            if v.causality not in ("input", "output") or v.type not in _TYPES:
+                continue
+            connector = ET.SubElement(connectors, _q(SSD, "Connector"), name=v.name, kind=v.causality)
+            element = ET.SubElement(connector, _q(SSC, _TYPES[v.type]))
+            if v.type == "Real" and v.unit:
+                element.set("unit", v.unit)
+                if v.unit in info.units and info.units[v.unit].exponents is not None:
+                    units[v.unit] = info.units[v.unit]
+        values = system.parameters.get(name, {})
+        if values:
+            bindings = ET.SubElement(component, _q(SSD, "ParameterBindings"))
+            pset = parameter_set(name, values, {k: info.variables[k].type for k in values})
+            if ssv_files:
+                member = f"resources/{name}.ssv"
+                ET.SubElement(bindings, _q(SSD, "ParameterBinding"), type=PARAMETER_SET_TYPE, source=member)
+                extra_files[member] = ET.tostring(pset, encoding="utf-8", xml_declaration=True)
+            else:
+                binding = ET.SubElement(bindings, _q(SSD, "ParameterBinding"), type=PARAMETER_SET_TYPE)
+                ET.SubElement(binding, _q(SSD, "ParameterValues")).append(pset)
+    connections = ET.SubElement(ssd_system, _q(SSD, "Connections"))
+    for c in system.connections:
+        attrs = dict(
+            startElement=c.source.instance,
+            startConnector=c.source.variable,
+            endElement=c.target.instance,
+            endConnector=c.target.variable,
+        )
+        if c.suppress_unit_conversion:
+            attrs["suppressUnitConversion"] = "true"
+        element = ET.SubElement(connections, _q(SSD, "Connection"), **attrs)
+        if c.factor is not None:
+            ET.SubElement(
+                element, _q(SSC, "LinearTransformation"), factor=repr(c.factor), offset=repr(c.offset)
+            )
+    if units:
+        ssd_units = ET.SubElement(root, _q(SSD, "Units"))
+        for unit in units.values():
+            u = ET.SubElement(ssd_units, _q(SSC, "Unit"), name=unit.name)
+            base = {
+                k: str(e) for k, e in zip(("kg", "m", "s", "A", "K", "mol", "cd", "rad"), unit.exponents) if e
+            }
+            if unit.factor != 1.0:
+                base["factor"] = repr(unit.factor)
+            if unit.offset != 0.0:
+                base["offset"] = repr(unit.offset)
+            ET.SubElement(u, _q(SSC, "BaseUnit"), **base)
+    ET.SubElement(root, _q(SSD, "DefaultExperiment"), startTime="0.0")
+    ET.indent(root)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with zipfile.ZipFile(path, "w", zipfile.ZIP_DEFLATED) as zf:
+        zf.writestr("SystemStructure.ssd", ET.tostring(root, encoding="utf-8", xml_declaration=True))
+        written = set()
+        for name, member in resources.items():
+            if member not in written:
+                zf.write(system.instances[name], member)
+                written.add(member)
+        for member, data in extra_files.items():
+            zf.writestr(member, data)
+    return path
+
+
+# -- reading ------------------------------------------------------------------------------------
+def _relative_member(uri: str, where: str) -> str:
+    """The archive member a relative URI names; UserError for absolute, escaping or remote URIs."""
+    parsed = urlparse(uri)
+    if parsed.scheme or parsed.netloc:
+        raise UserError(f"{where}: source {uri!r} is not a relative URI inside the archive")
+    parts = PurePosixPath(unquote(parsed.path)).parts
+    if not parts or parts[0] == "/" or ".." in parts:
+        raise UserError(f"{where}: source {uri!r} leaves the archive's folder")
+    return "/".join(p for p in parts if p != ".")
+
+
+def _parse_value(element: ET.Element, where: str):
+    kind = element.tag.rsplit("}", 1)[-1]
+    text = element.get("value")
+    if text is None:
+        raise UserError(f"{where}: ssv:{kind} without a value")
+    try:
+        if kind == "Real":
+            return float(text)
+        if kind == "Integer":
+            return int(text)
+        if kind == "Boolean":
+            if text not in ("true", "false", "1", "0"):
+                raise ValueError
+            return text in ("true", "1")
+        if kind == "String":
+            return text
+    except ValueError:
+        raise UserError(f"{where}: {text!r} is not an ssv:{kind} value") from None
+    raise UserError(f"{where}: ssv:{kind} values are not supported")
+
+
+def _parameter_set(root: ET.Element, where: str) -> dict[str, object]:
+    if root.tag != _q(SSV, "ParameterSet"):
+        raise UserError(f"{where}: expected an ssv:ParameterSet (namespace {SSV})")
+    values = {}
+    for parameter in root.iterfind("ssv:Parameters/ssv:Parameter", NAMESPACES):
+        name = parameter.get("name")
+        children = [
+            c for c in parameter if c.tag.startswith(f"{{{SSV}}}") and not c.tag.endswith("Annotations")
+        ]
+        if not name or len(children) != 1:
+            raise UserError(f"{where}: ssv:Parameter {name!r} needs a name and one value element")
+        values[name] = _parse_value(children[0], f"{where}: parameter {name}")
+    return values
+
+
+def _bindings(element: ET.Element, folder: Path, where: str) -> dict[str, object]:
+    values: dict[str, object] = {}
+    for binding in element.iterfind("ssd:ParameterBindings/ssd:ParameterBinding", NAMESPACES):
+        if binding.get("type", PARAMETER_SET_TYPE) != PARAMETER_SET_TYPE:
+            raise UserError(f"{where}: parameter binding of type {binding.get('type')!r} is not supported")
+        if binding.find("ssd:ParameterMapping", NAMESPACES) is not None:
+            raise UserError(f"{where}: parameter mappings are not supported")
+        prefix = binding.get("prefix", "")
+        source = binding.get("source")
+        if source:
+            member = _relative_member(source, where)
+            file = folder / member
+            if not file.is_file():
+                raise UserError(f"{where}: parameter file {member} is not in the archive")
+            try:
+                root = ET.parse(file).getroot()
+            except ET.ParseError as error:
+                raise UserError(f"{where}: {member}: {error}") from None
+            found = _parameter_set(root, f"{where}: {member}")
+        else:
+            inline = binding.find("ssd:ParameterValues", NAMESPACES)
+            sets = [] if inline is None else list(inline)
+            if len(sets) != 1:
+                raise UserError(f"{where}: a parameter binding needs a source or one inline ssv:ParameterSet")
+            found = _parameter_set(sets[0], where)
+        values.update({prefix + name: value for name, value in found.items()})
+    return values
+
+
+def read_ssp(path: str | Path) -> System:
+    """The system of an SSP 1.0 archive, its FMUs extracted (once) into the cache directory."""
+    path = Path(path)
+    if not path.is_file():
+        raise UserError(f"{path}: no such SSP file")
+    if not zipfile.is_zipfile(path):
+        raise UserError(f"{path}: not an SSP archive (not a zip file)")
+    with zipfile.ZipFile(path) as zf:
+        if "SystemStructure.ssd" not in zf.namelist():
+            raise UserError(f"{path}: no SystemStructure.ssd in the archive")
+    # refuses ../, absolute paths and symlinks before extracting anything
+    folder = extract_once(path, cache_dir() / "ssp" / file_hash(path), "SystemStructure.ssd")
+    try:
+        root = ET.parse(folder / "SystemStructure.ssd").getroot()
+    except ET.ParseError as error:
+        raise UserError(f"{path}: SystemStructure.ssd: {error}") from None
+    where = f"{path}: SystemStructure.ssd"
+    if root.tag != _q(SSD, "SystemStructureDescription"):
+        raise UserError(f"{where}: root element {root.tag} is not an SSP 1.0 ssd:SystemStructureDescription")
+    if not str(root.get("version", "")).startswith("1."):
+        raise UserError(f"{where}: version {root.get('version')!r}; this reader takes SSP 1.x")
+    ssd_system = root.find("ssd:System", NAMESPACES)
+    if ssd_system is None:
+        raise UserError(f"{where}: no ssd:System")
+    name = ssd_system.get("name") or root.get("name") or path.stem
+    instances: dict[str, Path] = {}
+    parameters: dict[str, dict[str, object]] = {}
+    elements = ssd_system.find("ssd:Elements", NAMESPACES)
+    for element in [] if elements is None else list(elements):
+        tag = element.tag.rsplit("}", 1)[-1]
+        if tag != "Component":
+            raise UserError(f"{where}: ssd:{tag} {element.get('name')!r}: only FMU components are supported")
+        cname = element.get("name")
+        cwhere = f"{where}: component {cname}"
+        if not cname or "." in cname:
+            raise UserError(f"{cwhere}: a component needs a name without dots")
+        if cname in instances:
+            raise UserError(f"{cwhere}: the name is used twice")
+        if element.get("type", FMU_TYPE) != FMU_TYPE:
+            raise UserError(f"{cwhere}: type {element.get('type')!r}; only FMUs ({FMU_TYPE}) are supported")
+        if element.get("implementation", "any") not in ("any", "CoSimulation"):
+            raise UserError(
+                f"{cwhere}: implementation {element.get('implementation')!r}; this master co-simulates"
+            )
+        member = _relative_member(element.get("source", ""), cwhere)
+        if not (folder / member).is_file():
+            raise UserError(f"{cwhere}: {member} is not in the archive")
+        instances[cname] = folder / member
+        parameters[cname] = _bindings(element, folder, cwhere)
+    for hierarchical, value in _bindings(ssd_system, folder, f"{where}: system {name}").items():
+        end = Endpoint.parse(hierarchical, f"{where}: system parameter")
+        if end.instance not in instances:
+            raise UserError(f"{where}: system parameter {hierarchical}: no component {end.instance!r}")
+        parameters[end.instance][end.variable] = value  # the system level takes precedence
+    connections = []
+    for c in ssd_system.iterfind("ssd:Connections/ssd:Connection", NAMESPACES):
+        start = (c.get("startElement"), c.get("startConnector"))
+        end = (c.get("endElement"), c.get("endConnector"))
+        label = f"{start[0]}.{start[1]} -> {end[0]}.{end[1]}"
+        if not start[0] or not end[0]:
+            raise UserError(f"{where}: connection {label}: connectors of the system itself are not supported")
+        for e in (start, end):
+            if e[0] not in instances:
+                raise UserError(f"{where}: connection {label}: no component {e[0]!r}")
+        transformations = [t for t in c if t.tag.startswith(f"{{{SSC}}}")]
+        factor, offset = None, 0.0
+        for t in transformations:
+            if t.tag != _q(SSC, "LinearTransformation"):
+                raise UserError(f"{where}: connection {label}: {t.tag.rsplit('}', 1)[-1]} is not supported")
+            factor, offset = float(t.get("factor", "1.0")), float(t.get("offset", "0.0"))
+        source, target = Endpoint(*start), Endpoint(*end)
+        start_var = read_fmu(instances[source.instance]).variables.get(source.variable)
+        if start_var is not None and start_var.causality == "input":  # SSP: start/end are not a direction
+            source, target = target, source
+        connections.append(
+            Connection(
+                source, target, factor, offset, c.get("suppressUnitConversion", "false") in ("true", "1")
+            )
+        )
+    return System(name, instances, connections, {k: v for k, v in parameters.items() if v})
