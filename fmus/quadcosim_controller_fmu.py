@@ -9,7 +9,7 @@ import dataclasses
 from components.controller import ANGLE_UNITS
 from components.controller import Controller as Law
 from components.parameters import load_parameters
-from fmus.slave_base import SlaveBase, between, non_negative, one_of
+from fmus.slave_base import SlaveBase, between, non_negative, once, one_of
 
 ROLL = ("phi", "phi_dot", "phi_ref")
 PITCH = ("theta", "theta_dot", "theta_ref")
@@ -62,7 +62,8 @@ class Controller(SlaveBase):
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
-        law = Law.from_parameters(load_parameters())
+        self.defaults = once("parameters", load_parameters)
+        law = Law.from_parameters(self.defaults)
         for name, unit, description in INPUTS:
             self.declare("Real", name, "input", 0.0, description, unit=unit)
         for name, description, depends in OUTPUTS:

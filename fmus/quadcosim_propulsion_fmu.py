@@ -8,7 +8,7 @@ from components.parameters import RPM, MotorModel, load_parameters
 from components.propulsion import DEFAULT_HYSTERESIS, SWITCHING_RULES
 from components.propulsion import Propulsion as Motors
 from components.trim import phase_map
-from fmus.slave_base import SlaveBase, between, non_negative, one_of, positive
+from fmus.slave_base import SlaveBase, between, non_negative, once, one_of, positive
 
 ROTORS = (1, 2, 3, 4)
 PHASES = range(1, 9)
@@ -26,7 +26,7 @@ class Propulsion(SlaveBase):
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
-        self.defaults = load_parameters()
+        self.defaults = once("parameters", load_parameters)
         models = self.defaults.models
         n = len(models)
         self.model_numbers = range(1, n + 1)

@@ -7,7 +7,7 @@ uniquely named copies the FMU carries.
 from components.parameters import load_parameters
 from components.rigid_body import RigidBody as Body
 from components.rigid_body import euler_angles, euler_rates, state_from_euler, unwrap
-from fmus.slave_base import SlaveBase, non_negative, positive
+from fmus.slave_base import SlaveBase, non_negative, once, positive
 
 ROTORS = (1, 2, 3, 4)
 PARAMETERS = (
@@ -69,8 +69,7 @@ class RigidBody(SlaveBase):
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
-        defaults = load_parameters()
-        self.defaults = defaults
+        self.defaults = once("parameters", load_parameters)
         for i in ROTORS:
             self.declare("Real", f"w{i}", "input", 0.0, f"speed of rotor {i}", unit="rad/s")
         for name, unit, description in OUTPUTS:
@@ -86,7 +85,7 @@ class RigidBody(SlaveBase):
         )
         for name, unit, description, check in PARAMETERS:
             self.declare(
-                "Real", name, "parameter", getattr(defaults, name), description, unit=unit, check=check
+                "Real", name, "parameter", getattr(self.defaults, name), description, unit=unit, check=check
             )
         for name, unit, description in INITIAL_STATE:
             self.declare("Real", name, "parameter", 0.0, description, unit=unit)
@@ -116,10 +115,11 @@ class RigidBody(SlaveBase):
 
     def _outputs(self, s, w, psi_prev: float) -> None:
         phi, theta, psi = euler_angles(s)
+        psi = unwrap(psi, psi_prev)
         rates = euler_rates(s)
         torque = self.body.gyro_torque(s, w)
         self.x, self.y, self.z, self.vx, self.vy, self.vz = s[:6]
-        self.phi, self.theta, self.psi = phi, theta, unwrap(psi, psi_prev)
+        self.phi, self.theta, self.psi = phi, theta, psi
         self.p, self.q, self.r = s[10:13]
         self.phi_dot, self.theta_dot, self.psi_dot = rates
         self.gyro_torque = torque

@@ -80,6 +80,21 @@ def fmu_guid(model_name: str, source_hash: str) -> str:
 Check = Callable[[object], "str | None"]
 
 
+_ONCE: dict[str, object] = {}
+
+
+def once(key: str, make: Callable[[], object]):
+    """`make()` of the first instance, shared by every later instance of this FMU version.
+
+    A slave script cannot keep such a value: pythonfmu 0.7.0 executes the script's source again at
+    every instantiation. And it must not read files then: the modules stay those of the extraction
+    that first loaded this FMU version, whose directory a host may have deleted since.
+    """
+    if key not in _ONCE:
+        _ONCE[key] = make()
+    return _ONCE[key]
+
+
 def positive(value: float) -> str | None:
     """Reason `value` is refused, or None: it must be > 0."""
     return None if value > 0.0 else "must be > 0"
@@ -291,9 +306,11 @@ class SlaveBase(Fmi2Slave):
     def do_step(self, current_time: float, step_size: float) -> bool:
         problem = self._step_problem(current_time, step_size)
         if problem is None:
+            before = dict(self.__dict__)  # the values are immutable: a shallow copy is a snapshot
             try:
                 self.advance(step_size)
             except Exception as error:  # noqa: BLE001 - fmi2Discard, never fmi2Fatal
+                self.__dict__.update(before)
                 problem = f"unexpected {type(error).__name__}: {error}"
         if problem is not None:
             self.report(f"doStep(t = {current_time!r}, h = {step_size!r}) discarded: {problem}")
