@@ -1,0 +1,96 @@
+"""FMU state: saving, stepping, restoring and stepping again reproduces the trajectory bit for bit,
+in the same instance, from the serialized bytes, and in a fresh instance; reset returns to the
+start values."""
+
+import math
+
+import pytest
+from fmus_host import OK, Instance
+
+from fmus.build import ensure_built
+
+
+@pytest.fixture(scope="module")
+def fmus():
+    return ensure_built()
+
+
+def propulsion_inputs(k: int) -> dict:
+    return {"phase": 1 + (k // 7) % 8, **{f"V{i}": 6.0 + 3.0 * math.sin(0.1 * k + i) for i in (1, 2, 3, 4)}}
+
+
+def body_inputs(k: int) -> dict:
+    return {f"w{i}": 202.0 + 2.0 * math.sin(0.05 * k * i) for i in (1, 2, 3, 4)}
+
+
+def controller_inputs(k: int) -> dict:
+    values = {name: 0.01 * math.sin(0.3 * k + j) for j, name in enumerate(("phi", "theta", "psi", "phi_dot"))}
+    return {**values, "psi_ref": 0.1 if k > 60 else 0.0, **({"Kp1": 0.9} if k == 70 else {})}
+
+
+# FMU, values that differ from the start values, inputs at step k
+CASES = {
+    "Propulsion": (
+        {"switching": "speed", "hysteresis": 0.3, "w1_0": 190.0, "w2_0": 205.0, "w3_0": 200.0, "w4_0": 199.0},
+        propulsion_inputs,
+    ),
+    "RigidBody": ({"z0": 1.0, "phi0": 0.2, "psi0": 3.1, "r0": 1.0, "max_substep": 4e-4}, body_inputs),
+    "Controller": ({"angle_unit": "rad", "U3_ff": 0.05}, controller_inputs),
+}
+SAVED_AT, STOP, H = 50, 100, 2e-3
+
+
+def trajectory(fmu: Instance, inputs, first: int, last: int) -> list:
+    """Outputs after each step k in first..last-1 (exact floats)."""
+    rows = []
+    for k in range(first, last):
+        fmu.set(**inputs(k))
+        assert fmu.step(H, t=k * H) == OK
+        rows.append(fmu.outputs())
+    return rows
+
+
+@pytest.mark.parametrize("name", list(CASES))
+def test_restoring_a_state_reproduces_the_trajectory_bit_for_bit(fmus, name):
+    values, inputs = CASES[name]
+    fmu = Instance(fmus[name])
+    fmu.initialize(**values)
+    trajectory(fmu, inputs, 0, SAVED_AT)
+    state = fmu.fmu.getFMUstate()
+    serialized = fmu.fmu.serializeFMUstate(state)
+    reference = trajectory(fmu, inputs, SAVED_AT, STOP)
+
+    fmu.fmu.setFMUstate(state)
+    assert trajectory(fmu, inputs, SAVED_AT, STOP) == reference
+    fmu.fmu.setFMUstate(fmu.fmu.deSerializeFMUstate(serialized))
+    assert trajectory(fmu, inputs, SAVED_AT, STOP) == reference
+    fmu.fmu.freeFMUstate(state)
+    fmu.free()
+
+    fresh = Instance(fmus[name], "fresh")  # start values only: all it runs on comes from the state
+    fresh.initialize()
+    fresh.fmu.setFMUstate(fresh.fmu.deSerializeFMUstate(serialized))
+    assert fresh.get(*values) == list(values.values())
+    assert trajectory(fresh, inputs, SAVED_AT, STOP) == reference
+    fresh.free()
+
+
+@pytest.mark.parametrize("name", list(CASES))
+def test_reset_returns_to_the_start_values(fmus, name):
+    values, inputs = CASES[name]
+    fresh = Instance(fmus[name], "fresh")
+    fresh.initialize()
+    start_outputs = fresh.outputs()
+    expected = trajectory(fresh, inputs, 0, 20)
+    fresh.free()
+
+    fmu = Instance(fmus[name])
+    fmu.initialize(**values)
+    trajectory(fmu, inputs, 0, 30)
+    fmu.fmu.reset()
+    settable = [v.name for v in fmu.md.modelVariables if v.causality in ("parameter", "input")]
+    assert fmu.get(*settable) == [fmu.start(name) for name in settable]
+    fmu.initialize()
+    assert fmu.outputs() == start_outputs
+    assert trajectory(fmu, inputs, 0, 20) == expected
+    fmu.free()
