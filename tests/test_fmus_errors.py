@@ -103,6 +103,14 @@ def test_a_bad_fixed_parameter_discards_every_step_and_reset_clears_it(fmus, nam
     fmu.free()
 
 
+def test_parameters_good_alone_but_not_together_discard_every_step(fmus):
+    fmu = Instance(fmus["Propulsion"])
+    fmu.initialize(speed1=300.0)  # positive, but the operating speeds must increase
+    assert "increasing rpm" in error_messages(fmu)[-1]
+    assert_discarded_untouched(fmu, "increasing rpm")
+    fmu.free()
+
+
 def test_a_bad_value_corrected_before_the_first_step_is_forgotten(fmus):
     fmu = Instance(fmus["Propulsion"])
     fmu.fmu.setupExperiment(startTime=0.0)
@@ -152,4 +160,15 @@ def test_setting_an_output_is_refused_and_logged(fmus):
     assert fmu.get("w1") == w
     assert "w1 is an output" in error_messages(fmu)[-1]
     assert fmu.step(1e-3) == OK
+    fmu.free()
+
+
+@pytest.mark.parametrize(("categories", "logged"), [(["logStatusError"], 2), (["logStatusWarning"], 0)])
+def test_hosts_filter_the_messages_by_category(fmus, categories, logged):
+    fmu = Instance(fmus["Controller"])
+    fmu.fmu.setDebugLogging(True, categories)
+    fmu.initialize()
+    fmu.set(phi=NAN)
+    assert fmu.step(1e-3) == DISCARD
+    assert len(fmu.messages) == logged  # the refused value, then the discarded step
     fmu.free()
