@@ -16,6 +16,7 @@ from time import perf_counter
 from .algorithm import Algorithm
 from .coupling import couple
 from .errors import RunError, UserError
+from .fmu import FmuInfo
 from .manipulator import ScenarioManager
 from .observer import Observer
 from .slave import Slave
@@ -36,6 +37,27 @@ class Outcome:
     order: list[str] = field(default_factory=list)
 
 
+class Instances:
+    """Where an execution gets its slaves and gives them back: here a new instance of every FMU
+    for each run, freed at its end (sweep/worker.py keeps them loaded across runs instead)."""
+
+    def acquire(self, name: str, info: FmuInfo, start: float, stop: float) -> Slave:
+        """A slave instantiated, with its experiment set up; RunError when it does not load."""
+        try:
+            slave = Slave(name, info)
+        except Exception as error:  # fmpy raises plain Exceptions when the binary does not load
+            raise RunError(f"{name}: cannot load {info.label()}: {' '.join(str(error).split())}") from None
+        try:
+            slave.instantiate(start, stop)
+        except BaseException:
+            slave.free()
+            raise
+        return slave
+
+    def release(self, slave: Slave) -> None:
+        slave.free()
+
+
 class Execution:
     """One run of a checked system from `start` to `stop`."""
 
@@ -50,6 +72,7 @@ class Execution:
         multiples: dict[str, int] | None = None,
         observers: list[Observer] = (),
         manager: ScenarioManager | None = None,
+        instances: Instances | None = None,
     ):
         if not step > 0 or not stop > start:
             raise UserError(
@@ -69,6 +92,7 @@ class Execution:
         self.multiples = multiples or {}
         self.observers = list(observers)
         self.manager = manager or ScenarioManager([])
+        self.instances = instances or Instances()
         self.slaves: dict[str, Slave] = {}
 
     def run(self) -> Outcome:
@@ -84,21 +108,14 @@ class Execution:
             outcome.error = str(error)
         finally:
             for slave in self.slaves.values():
-                slave.free()
+                self.instances.release(slave)
             for observer in self.observers:
                 observer.finish()
         return outcome
 
     def _initialize(self, outcome: Outcome) -> None:
         for name, info in self.checked.infos.items():
-            try:
-                slave = Slave(name, info)
-            except Exception as error:  # fmpy raises plain Exceptions when the binary does not load
-                raise RunError(
-                    f"{name}: cannot load {info.label()}: {' '.join(str(error).split())}"
-                ) from None
-            self.slaves[name] = slave
-            slave.instantiate(self.start, self.stop)
+            self.slaves[name] = self.instances.acquire(name, info, self.start, self.stop)
         for end, value in self.start_values.items():
             self.slaves[end.instance].set_value(end.variable, value)
         nodes, outcome.order = couple(self.checked, self.slaves)

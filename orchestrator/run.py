@@ -15,7 +15,7 @@ from pathlib import Path
 from .algorithm import Adaptive, make_algorithm
 from .checks import CheckResult
 from .errors import UserError
-from .execution import Execution, Outcome
+from .execution import Execution, Instances, Outcome
 from .manipulator import Event, ScenarioManager
 from .observer import Progress, Recorder
 from .results import load_csv, versions, write_json
@@ -151,8 +151,11 @@ def _settings(p: Prepared, order: list[str]) -> dict:
     return settings
 
 
-def execute(p: Prepared) -> RunReport:
-    """Run a prepared scenario and write its files; never raises for a failing FMU."""
+def execute(p: Prepared, instances: Instances | None = None) -> RunReport:
+    """Run a prepared scenario and write its files; never raises for a failing FMU.
+
+    `instances` hands out the slaves (default: new ones for this run, freed at its end).
+    """
     out = Path(p.options.out_dir)
     name = p.scenario.name
     csv, json_path, png = out / f"{name}.csv", out / f"{name}.json", out / f"{name}.png"
@@ -175,6 +178,7 @@ def execute(p: Prepared) -> RunReport:
         p.multiples,
         observers,
         ScenarioManager(p.events),
+        instances,
     )
     outcome = execution.run()
     columns = load_csv(csv)
