@@ -16,6 +16,7 @@ The GUID is a hash of H and the model name, so it changes exactly when the sourc
 from __future__ import annotations
 
 import hashlib
+import importlib.metadata
 import os
 import re
 import shutil
@@ -28,11 +29,6 @@ from pathlib import Path
 import pythonfmu
 from fmpy import read_model_description
 from pythonfmu import FmuBuilder
-
-if sys.version_info >= (3, 11):
-    import tomllib
-else:  # pragma: no cover
-    import tomli as tomllib
 
 from .documentation import index_html
 from .slave_base import fmu_guid
@@ -72,20 +68,24 @@ def _component_files() -> list[Path]:
 def sources(fmu: Fmu) -> list[Path]:
     """The files an FMU is made from (its version hash covers exactly these)."""
     shared = [FMUS_DIR / "slave_base.py", FMUS_DIR / "build.py", FMUS_DIR / "documentation.py"]
-    return [*_component_files(), *shared, fmu.script, REPO / "pyproject.toml"]
+    return [*_component_files(), *shared, fmu.script]
+
+
+def version() -> str:
+    """The quadcosim version the FMUs declare."""
+    try:
+        return importlib.metadata.version("quadcosim")
+    except importlib.metadata.PackageNotFoundError:
+        return "0+unknown"
 
 
 def source_hash(fmu: Fmu) -> str:
-    """SHA-256 of the FMU's name, its sources (paths and contents) and the pythonfmu version."""
-    digest = hashlib.sha256(f"{fmu.name}\0pythonfmu {pythonfmu.__version__}\0".encode())
+    """SHA-256 of the FMU's name, the versions, and its sources (paths and contents)."""
+    versions = f"{fmu.name}\0quadcosim {version()}\0pythonfmu {pythonfmu.__version__}\0"
+    digest = hashlib.sha256(versions.encode())
     for path in sources(fmu):
         digest.update(str(path.relative_to(REPO)).encode() + b"\0" + path.read_bytes() + b"\0")
     return digest.hexdigest()
-
-
-def _version() -> str:
-    with open(REPO / "pyproject.toml", "rb") as f:
-        return tomllib.load(f)["project"]["version"]
 
 
 def _stage(fmu: Fmu, stage: Path, full_hash: str) -> tuple[Path, Path]:
@@ -96,7 +96,7 @@ def _stage(fmu: Fmu, stage: Path, full_hash: str) -> tuple[Path, Path]:
     shutil.copy2(FMUS_DIR / "slave_base.py", package / "slave_base.py")
     (package / "__init__.py").write_text(
         f'"""Sources of {fmu.name}.fmu (written by fmus/build.py)."""\n\n'
-        f'SOURCE_HASH = "{full_hash}"\nVERSION = "{_version()}"\n'
+        f'SOURCE_HASH = "{full_hash}"\nVERSION = "{version()}"\n'
     )
     text = fmu.script.read_text()
     rewritten = _IMPORT.sub(lambda m: f"from {package.name}.{m.group(1).removeprefix('fmus.')}", text)
