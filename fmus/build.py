@@ -107,10 +107,11 @@ def _stage(fmu: Fmu, stage: Path, full_hash: str) -> tuple[Path, Path]:
     return script, package
 
 
-def _forget(stage: Path, names: tuple[str, ...]) -> None:
-    """Drop the staged modules from this process, so that loading the FMU imports its own copy."""
-    for module in list(sys.modules):
-        if module.split(".")[0] in names:
+def _forget(stage: Path, loaded_before: set[str]) -> None:
+    """Drop the modules the build imported from `stage`, so that loading the FMU imports its own
+    copy (modules an FMU of the same version had loaded before stay: FMU instances use them)."""
+    for module in set(sys.modules) - loaded_before:
+        if Path(getattr(sys.modules[module], "__file__", None) or "/").is_relative_to(stage):
             del sys.modules[module]
     sys.path[:] = [entry for entry in sys.path if Path(entry) != stage]
 
@@ -125,10 +126,11 @@ def build_one(fmu: Fmu, out_dir: Path) -> Path:
     ):
         stage = Path(stage_dir)
         script, package = _stage(fmu, stage, source_hash(fmu))
+        loaded_before = set(sys.modules)
         try:
             built = Path(FmuBuilder.build_FMU(script, dest=work_dir, project_files=[package]))
         finally:
-            _forget(stage, (script.stem, package.name))
+            _forget(stage, loaded_before)
         with zipfile.ZipFile(built, "a") as archive:
             archive.writestr("documentation/index.html", index_html(read_model_description(built)))
         os.replace(built, target)
