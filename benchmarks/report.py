@@ -1,0 +1,95 @@
+"""The benchmark's results as Markdown tables (printed, and put into docs/performance.md)."""
+
+from __future__ import annotations
+
+TABLE_START = "<!-- benchmark table: written by python benchmarks/run.py -->"
+TABLE_END = "<!-- end of benchmark table -->"
+
+
+SHORT = {
+    "a_gauss_seidel": "(a) Gauss-Seidel",
+    "a_jacobi": "(a) Jacobi",
+    "e_native_propulsion": "(e) native propulsion",
+}
+
+
+def _rows(header: tuple[str, ...], rows: list[tuple]) -> list[str]:
+    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    return lines + ["| " + " | ".join(str(cell) for cell in row) + " |" for row in rows]
+
+
+def _difference(value: float | None) -> str:
+    if value is None:
+        return "not read"
+    return "identical" if value == 0.0 else f"{value:.1e}"
+
+
+def table(results: dict) -> str:
+    """Timings, per FMU, the body's doStep, memory, the second run, and the targets."""
+    w = results["workload"]
+    variants = results["variants"]
+    a = variants["a_gauss_seidel"]["us_per_step"]
+    lines = [
+        f"Workload: {w['scenario']}, {w['stop_s']:g} s at {w['step_s'] * 1e3:g} ms ({w['steps']:,} steps); "
+        f"medians of {results['repeats']} rounds; load average {results['load_average_before_after'][0]:.1f} "
+        f"before, {results['load_average_before_after'][1]:.1f} after; {results['versions']['cpus']} CPUs, "
+        f"commit {results['versions']['commit']}.",
+        "",
+    ]
+    rows = []
+    for entry in variants.values():
+        rows.append(
+            (
+                entry["description"],
+                f"{entry['us_per_step']:.1f}",
+                f"{entry['loop_median_s']:.3f}",
+                f"{entry['us_per_step'] / a:.2f}",
+                _difference(entry["end_state_difference_from_a"]),
+            )
+        )
+    header = ("variant", "us per step", "10 s loop [s]", "x (a) Gauss-Seidel", "end state vs (a)")
+    lines += _rows(header, rows)
+    run = variants["a_gauss_seidel"].get("run_median_s")
+    if run is not None:
+        lines += [
+            "",
+            f"The whole (a) Gauss-Seidel run, from loading the FMUs to the files written: {run:.3f} s.",
+        ]
+    per_fmu = results["per_fmu_us_per_step"]
+    names = list(per_fmu)
+    rows = [(i, *(f"{per_fmu[n][i]:.1f}" for n in names)) for i in per_fmu[names[0]]]
+    own = (variants[n]["us_per_step"] - sum(per_fmu[n].values()) for n in names)
+    rows.append(("the master's own work: loop - FMU calls", *(f"{x:.1f}" for x in own)))
+    header = tuple(SHORT.get(n, n) for n in names)
+    lines += [""] + _rows(("inside the FMU calls [us per step]", *header), rows)
+    body = results["body_do_step"]
+    lines += [""] + _rows(
+        ("rigid body, one 1 ms step", "us per call"),
+        [
+            ("components/ RigidBody.advance", f"{body['components_us']:.1f}"),
+            ("slave's advance (+ the 16 outputs), no FMI", f"{body['slave_advance_us']:.1f}"),
+            ("SlaveBase.do_step (+ checks, snapshot), no FMI", f"{body['slave_do_step_us']:.1f}"),
+            ("fmi2DoStep through ctypes", f"{body['fmi_do_step_us']:.1f}"),
+            ("fmi2SetReal, the 4 inputs", f"{body['fmi_set_real_4_us']:.1f}"),
+            ("fmi2GetReal, the 16 outputs", f"{body['fmi_get_real_16_us']:.1f}"),
+        ],
+    )
+    memory = results["memory"]
+    lines += [""] + _rows(
+        ("`quadcosim run hover-recovery`", "peak RSS [MB]", "before the run [MB]"),
+        [(f"--stop {k[:-1]}", f"{m['peak_mb']:.0f}", f"{m['before_run_mb']:.0f}") for k, m in memory.items()],
+    )
+    second = results["second_run"]
+    lines += [
+        "",
+        f"Second run: first `quadcosim run` {second['first_run_s']:.1f} s (rebuilt "
+        f"{second['first_run_rebuilt'] or 'nothing'}, extracted {len(second['first_run_extracted'])} FMUs), "
+        f"second {second['second_run_s']:.1f} s (rebuilt {second['second_run_rebuilt'] or 'nothing'}, "
+        f"re-extracted {second['second_run_extracted'] or 'nothing'}).",
+        "",
+    ]
+    lines += _rows(
+        ("target", "measured", "holds"),
+        [(t["target"], t["measured"], "yes" if t["holds"] else "**no**") for t in results["targets"]],
+    )
+    return "\n".join(lines)

@@ -1,0 +1,229 @@
+"""The performance benchmark: `python benchmarks/run.py [--repeats N]` (docs/performance.md).
+
+Runs, on this machine and in one go, the hover recovery (10 s at 1 ms, 10,000 communication
+steps) through (a) our master (Gauss-Seidel and Jacobi, recording every output), (b) libcosim,
+(c) the FMI floor, (d) the closed loop without FMI and (e) our master with the native propulsion
+FMU; then the rigid body's doStep against components/, the peak memory of a 100 s and a 10 s run,
+and whether a second `quadcosim run` rebuilds or re-extracts anything. The variants run in turn,
+`--repeats` rounds; each figure is the median over the rounds. Writes benchmarks/results.json,
+the table in docs/performance.md, and prints the table.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import subprocess
+import sys
+import tempfile
+from importlib import metadata
+from pathlib import Path
+from statistics import median
+
+if __package__ in (None, ""):  # run as a script: make the repository importable
+    sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
+
+from benchmarks import body_step, cache
+from benchmarks.floor import run_floor
+from benchmarks.libcosim_master import run_libcosim
+from benchmarks.no_fmi import run_no_fmi
+from benchmarks.ours import run_ours
+from benchmarks.report import TABLE_END, TABLE_START, table
+from benchmarks.workload import SCENARIO, STEP, STEPS, STOP
+from fmus.build import ensure_built
+
+REPO = Path(__file__).resolve().parent.parent
+RESULTS = REPO / "benchmarks" / "results.json"
+DOC = REPO / "docs" / "performance.md"
+
+
+def _variants(native: Path | None) -> dict:
+    """Name -> (description, function of an output folder returning {'loop_s', ...})."""
+    variants = {
+        "a_gauss_seidel": ("(a) ours, Gauss-Seidel, recording every output", run_ours),
+        "a_jacobi": ("(a) ours, Jacobi, recording every output", lambda d: run_ours(d, master="jacobi")),
+        "b_libcosim": ("(b) libcosim, recording every output", run_libcosim),
+        "b_libcosim_connections": (
+            "(b) libcosim, connected outputs only",
+            lambda d: run_libcosim(d, record=False),
+        ),
+        "c_fmi_floor": ("(c) FMI floor: the same FMI calls, raw ctypes", run_floor),
+        "d_no_fmi": ("(d) no FMI: components/ in process", run_no_fmi),
+    }
+    if native is not None:
+        variants["e_native_propulsion"] = (
+            "(e) ours, Gauss-Seidel, native C propulsion FMU",
+            lambda d: run_ours(d, replace={"propulsion": native}),
+        )
+    return variants
+
+
+def _native() -> tuple[Path | None, str | None]:
+    try:
+        from fmus.native.build import build_native
+
+        return build_native(), None
+    except Exception as error:  # noqa: BLE001 - (e) is skipped, with the reason in the results
+        return None, f"{type(error).__name__}: {error}"
+
+
+def _same_end(reference: dict, other: dict | None) -> float | None:
+    """Largest difference of the body's end state from (a)'s (None when not recorded)."""
+    if other is None:
+        return None
+    return max(abs(other[k] - reference[k]) for k in other if k in reference)
+
+
+def _memory(stop: float, out_dir: Path) -> dict:
+    command = [sys.executable, "-m", "benchmarks.memory", repr(stop), str(out_dir)]
+    done = subprocess.run(command, cwd=REPO, capture_output=True, text=True)
+    if done.returncode != 0:
+        raise RuntimeError(f"{' '.join(command)}: {done.stderr.strip()}")
+    return json.loads(done.stdout.strip().splitlines()[-1])
+
+
+def _versions() -> dict:
+    result = {"python": sys.version.split()[0], "platform": platform.platform(), "cpus": os.cpu_count()}
+    for package in ("fmpy", "pythonfmu", "libcosimpy", "numpy"):
+        result[package] = metadata.version(package)
+    try:
+        result["commit"] = subprocess.run(
+            ["git", "rev-parse", "--short", "HEAD"], cwd=REPO, capture_output=True, text=True
+        ).stdout.strip()
+    except OSError:
+        result["commit"] = "unknown"
+    return result
+
+
+def measure(repeats: int, memory_repeats: int) -> dict:
+    ensure_built()
+    native, native_error = _native()
+    variants = _variants(native)
+    load_before = os.getloadavg()
+    runs: dict[str, list[dict]] = {name: [] for name in variants}
+    with tempfile.TemporaryDirectory(prefix="quadcosim-bench-") as tmp:
+        for round_ in range(repeats):
+            for name, (_, fn) in variants.items():
+                runs[name].append(fn(Path(tmp) / name))
+                done = runs[name][-1]["loop_s"]
+                print(f"round {round_ + 1}/{repeats} {name}: {done:.3f} s", file=sys.stderr)
+        body = body_step.measure(Path(tmp) / "body")
+        memory = {
+            stop: [_memory(stop, Path(tmp) / f"memory-{stop:g}") for _ in range(memory_repeats)]
+            for stop in (STOP, 10 * STOP)
+        }
+    second_run = cache.check()
+    reference = runs["a_gauss_seidel"][0]["final"]
+    results = {
+        "workload": {"scenario": SCENARIO, "step_s": STEP, "stop_s": STOP, "steps": STEPS},
+        "repeats": repeats,
+        "load_average_before_after": [load_before[0], os.getloadavg()[0]],
+        "versions": _versions(),
+        "variants": {},
+        "per_fmu_us_per_step": {},
+        "body_do_step": body,
+        "memory": {},
+        "second_run": second_run,
+    }
+    if native_error:
+        results["native_propulsion_skipped"] = native_error
+    for name, (description, _) in variants.items():
+        loops = [r["loop_s"] for r in runs[name]]
+        entry = {
+            "description": description,
+            "loop_s": loops,
+            "loop_median_s": median(loops),
+            "us_per_step": median(loops) / STEPS * 1e6,
+            "end_state_difference_from_a": _same_end(reference, runs[name][0]["final"]),
+        }
+        if "run_s" in runs[name][0]:
+            entry["run_median_s"] = median(r["run_s"] for r in runs[name])
+        results["variants"][name] = entry
+        if "time_per_fmu_s" in runs[name][0]:
+            results["per_fmu_us_per_step"][name] = {
+                instance: median(r["time_per_fmu_s"][instance] for r in runs[name]) / STEPS * 1e6
+                for instance in runs[name][0]["time_per_fmu_s"]
+            }
+    for stop, samples in memory.items():
+        results["memory"][f"{stop:g}s"] = {
+            "peak_mb": median(s["peak_mb"] for s in samples),
+            "before_run_mb": median(s["before_run_mb"] for s in samples),
+            "status": [s["status"] for s in samples],
+        }
+    results["targets"] = targets(results)
+    return results
+
+
+def targets(results: dict) -> list[dict]:
+    """Each target of the issue: what was measured and whether it holds."""
+    v = {name: entry["us_per_step"] for name, entry in results["variants"].items()}
+    a, b, c = v["a_gauss_seidel"], v["b_libcosim"], v["c_fmi_floor"]
+    body = results["body_do_step"]
+    long, short = results["memory"][f"{10 * STOP:g}s"], results["memory"][f"{STOP:g}s"]
+    second = results["second_run"]
+    return [
+        {
+            "target": "(a) at least 5x faster than (b) per step",
+            "measured": f"(b)/(a) = {b / a:.2f} (bound for any master on these FMUs: (b)/(c) = {b / c:.2f})",
+            "holds": b / a >= 5.0,
+        },
+        {
+            "target": "(a) at most 1.3x (c)",
+            "measured": f"(a)/(c) = {a / c:.2f}",
+            "holds": a / c <= 1.3,
+        },
+        {
+            "target": "body doStep at 1 ms at most 3x components/",
+            "measured": f"{body['fmi_do_step_us']:.1f} us / {body['components_us']:.1f} us = "
+            f"{body['ratio_fmi_to_components']:.2f}",
+            "holds": body["ratio_fmi_to_components"] <= 3.0,
+        },
+        {
+            "target": "peak memory of a 100 s run under 300 MB, not 10x the 10 s run's",
+            "measured": f"{long['peak_mb']:.0f} MB (10 s: {short['peak_mb']:.0f} MB, "
+            f"x{long['peak_mb'] / short['peak_mb']:.2f})",
+            "holds": long["peak_mb"] < 300 and long["peak_mb"] < 10 * short["peak_mb"],
+        },
+        {
+            "target": "a second `quadcosim run hover-recovery` neither rebuilds nor re-extracts",
+            "measured": f"rebuilt {second['second_run_rebuilt'] or 'nothing'}, "
+            f"re-extracted {second['second_run_extracted'] or 'nothing'}",
+            "holds": not second["second_run_rebuilt"] and not second["second_run_extracted"],
+        },
+    ]
+
+
+def write_doc(markdown: str) -> None:
+    """Put the table between the markers of docs/performance.md (the prose around it stays)."""
+    block = f"{TABLE_START}\n{markdown}\n{TABLE_END}"
+    if DOC.is_file():
+        text = DOC.read_text()
+        if TABLE_START in text and TABLE_END in text:
+            head, rest = text.split(TABLE_START, 1)
+            text = head + block + rest.split(TABLE_END, 1)[1]
+        else:
+            text = text.rstrip() + "\n\n" + block + "\n"
+    else:
+        text = f"# Performance\n\n{block}\n"
+    DOC.write_text(text)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python benchmarks/run.py", description=__doc__.splitlines()[0])
+    parser.add_argument("--repeats", type=int, default=5, help="rounds of the timed variants (default 5)")
+    parser.add_argument("--memory-repeats", type=int, default=3, help="runs per memory figure (default 3)")
+    parser.add_argument("--no-write", action="store_true", help="print only; leave results.json and the doc")
+    args = parser.parse_args(argv)
+    results = measure(args.repeats, args.memory_repeats)
+    markdown = table(results)
+    if not args.no_write:
+        RESULTS.write_text(json.dumps(results, indent=2) + "\n")
+        write_doc(markdown)
+    print(markdown)
+    return 0 if all(t["holds"] for t in results["targets"]) else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
