@@ -1,9 +1,9 @@
 """The environment a non-Python FMI host needs to load our pythonfmu FMUs on Linux.
 
 A pythonfmu FMU's binary embeds the Python interpreter but does not link libpython: a host that
-is not itself Python must preload it (``LD_PRELOAD``), and the embedded interpreter must find the
-packages the slaves import (``PYTHONPATH``: numpy, pythonfmu) and, for a relocated installation,
-its standard library (``PYTHONHOME``).
+is not itself Python must preload it (``LD_PRELOAD``). The embedded interpreter must find the
+installed packages a slave imports (``PYTHONPATH``: numpy, and pythonfmu, of which an FMU
+carries a copy) and, for a relocated installation, its standard library (``PYTHONHOME``).
 """
 
 from __future__ import annotations
@@ -16,7 +16,7 @@ import sysconfig
 from collections.abc import Callable, Iterable
 from pathlib import Path
 
-#: Packages that the slaves of our FMUs import from outside their resources/.
+#: Installed packages a pythonfmu slave may import from outside its resources/.
 SLAVE_PACKAGES = ("pythonfmu", "numpy")
 PROC_MAPS = Path("/proc/self/maps")
 
@@ -133,10 +133,6 @@ def main_env() -> int:
     try:
         sys.stdout.write(format_exports(host_environment()))
     except EnvError as error:
-        print(f"quadcosim env: {error}", file=sys.stderr)
+        print(f"quadcosim: error: {error}", file=sys.stderr)
         return 1
     return 0
-
-
-if __name__ == "__main__":
-    sys.exit(main_env())

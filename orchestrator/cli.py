@@ -122,6 +122,9 @@ def build_parser() -> argparse.ArgumentParser:
     )
     info = sub.add_parser("info", help="the variables of an FMU, with units")
     info.add_argument("fmu", metavar="FMU")
+    sub.add_parser("env", help="the environment a non-Python FMI host needs for our FMUs, as export lines")
+    export_fmu = sub.add_parser("export-fmu", help="write the closed loop as one co-simulation FMU")
+    export_fmu.add_argument("file", metavar="FILE.fmu")
     return parser
 
 
@@ -239,6 +242,23 @@ def cmd_info(args) -> int:
     return 0
 
 
+def cmd_env(args) -> int:
+    from interop.env import main_env
+
+    return main_env()
+
+
+def cmd_export_fmu(args) -> int:
+    from interop.container import export_fmu
+
+    try:
+        path = export_fmu(args.file)
+    except OSError as error:
+        raise UserError(f"export-fmu: cannot write {args.file}: {error.strerror or error}") from None
+    print(f"wrote {path}")
+    return 0
+
+
 COMMANDS = {
     "scenarios": cmd_scenarios,
     "run": cmd_run,
@@ -247,6 +267,8 @@ COMMANDS = {
     "build": cmd_build,
     "export-ssp": cmd_export_ssp,
     "info": cmd_info,
+    "env": cmd_env,
+    "export-fmu": cmd_export_fmu,
 }
 
 

@@ -74,9 +74,8 @@ def test_exports_survive_the_shell(tmp_path):
     assert out.split("\n") == [env["LD_PRELOAD"], env["PYTHONPATH"]]
 
 
-def test_main_env_prints_the_host_environment():
-    out = subprocess.run(
-        [sys.executable, "-m", "interop.env"], capture_output=True, text=True, check=True
-    ).stdout
+def test_quadcosim_env_prints_the_host_environment():
+    command = [sys.executable, "-m", "orchestrator.cli", "env"]  # = quadcosim env
+    out = subprocess.run(command, capture_output=True, text=True, check=True).stdout
     assert out == format_exports(host_environment())
     assert out.startswith("export LD_PRELOAD=") and "export PYTHONPATH=" in out
