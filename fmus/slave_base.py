@@ -7,6 +7,9 @@ It gives each slave what pythonfmu 0.7.0 leaves out:
   - checked values: a setter never raises. A bad value (non-finite Real, out-of-range Integer,
     unknown String) is refused, the last good value is kept, an error naming the variable and the
     value is logged, and every doStep returns fmi2Discard until the variable gets a good value;
+  - a call in the wrong state (a fixed parameter set after initialization, doStep before
+    initialization or after fmi2Terminate) is refused and logged, and the next doStep returns
+    fmi2Discard: pythonfmu's setters can only answer fmi2OK or fmi2Fatal;
   - doStep checks the step size and the communication point, and turns any exception of the
     physics into a logged fmi2Discard: pythonfmu would turn it into fmi2Fatal and free the
     instance;
@@ -168,6 +171,8 @@ class SlaveBase(Fmi2Slave):
         self.time = 0.0
         self.initialized = False
         self.errors: dict[str, str] = {}  # variable -> why its last value was refused
+        self.refused: list[str] = []  # calls refused in the wrong state, told by the next doStep
+        self.terminated = False
         self.dirty = True  # outputs are out of date with the inputs and parameters
 
     # ------------------------------------------------------------------ declarations
@@ -247,7 +252,10 @@ class SlaveBase(Fmi2Slave):
     def _set(self, name: str, value) -> None:
         spec = self.specs[name]
         if spec.causality == "parameter" and not spec.tunable and self.initialized:
-            self.report(f"{name} = {value!r} ignored: a fixed parameter cannot change after initialization")
+            self.refused.append(
+                f"{name} = {value!r} ignored: a fixed parameter cannot change after initialization"
+            )
+            self.report(self.refused[-1])
             return
         reason = None
         if isinstance(value, float) and not math.isfinite(value):
@@ -303,6 +311,9 @@ class SlaveBase(Fmi2Slave):
         self._refresh()
         self.initialized = True
 
+    def terminate(self):
+        self.terminated = True
+
     def do_step(self, current_time: float, step_size: float) -> bool:
         problem = self._step_problem(current_time, step_size)
         if problem is None:
@@ -321,13 +332,17 @@ class SlaveBase(Fmi2Slave):
     def _step_problem(self, current_time: float, step_size: float) -> str | None:
         if not self.initialized:
             return "called before exitInitializationMode"
+        if self.terminated:
+            return "called after fmi2Terminate"
         if not (math.isfinite(step_size) and step_size > 0.0):
             return f"communicationStepSize = {step_size!r} refused: must be finite and > 0"
         tolerance = TIME_TOLERANCE * max(1.0, abs(self.time))
         if not (math.isfinite(current_time) and abs(current_time - self.time) <= tolerance):
             return f"currentCommunicationPoint = {current_time!r} refused: the FMU is at t = {self.time!r}"
-        if self.errors:
-            return "; ".join(self.errors.values())
+        if self.errors or self.refused:
+            problem = "; ".join([*self.errors.values(), *self.refused])
+            self.refused.clear()  # a refused call is told once
+            return problem
         return None
 
     # ------------------------------------------------------------------ FMU state
