@@ -125,6 +125,9 @@ def build_parser() -> argparse.ArgumentParser:
     sub.add_parser("env", help="the environment a non-Python FMI host needs for our FMUs, as export lines")
     export_fmu = sub.add_parser("export-fmu", help="write the closed loop as one co-simulation FMU")
     export_fmu.add_argument("file", metavar="FILE.fmu")
+    from sweep.cli import add_sweep_parser
+
+    add_sweep_parser(sub)
     return parser
 
 
@@ -259,6 +262,12 @@ def cmd_export_fmu(args) -> int:
     return 0
 
 
+def cmd_sweep(args) -> int:
+    from sweep.cli import cmd_sweep as sweep
+
+    return sweep(args)
+
+
 COMMANDS = {
     "scenarios": cmd_scenarios,
     "run": cmd_run,
@@ -269,6 +278,7 @@ COMMANDS = {
     "info": cmd_info,
     "env": cmd_env,
     "export-fmu": cmd_export_fmu,
+    "sweep": cmd_sweep,
 }
 
 

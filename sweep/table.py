@@ -1,0 +1,165 @@
+"""The result table of a sweep: one row per run, appended as runs finish, read back to resume.
+
+Columns, in order:
+  run                      the run's number in the sweep's plan
+  INSTANCE.VARIABLE        one per swept parameter: the value the run used
+  complete                 True when the run reached the stop time
+  passed                   True when it is complete and every check passed
+  LABEL                    one per check of the scenario (`settling body.phi [1.. s]`): its value
+  LABEL verdict            PASS or FAIL (empty when the run failed)
+  settling_time VARIABLE   settling time [s] of the variable from t = 0 (inf: it never settled)
+  wall_time_s              wall time of the stepping loop [s], as in a run's JSON
+  end_time_s               the last communication point the run reached [s]
+  error                    why the run failed (empty when it is complete)
+
+A run is identified by its parameter values as written: floats by their shortest exact repr.
+The CSV is the record; the Parquet file (when pyarrow is installed) is written from it, typed.
+"""
+
+from __future__ import annotations
+
+import csv
+import os
+from dataclasses import dataclass
+from pathlib import Path
+
+from orchestrator.errors import UserError
+
+#: Python type of a column kind, and of a variable's type
+_PARSE = {"float": float, "int": int, "str": str, "bool": lambda text: text == "True"}
+KIND_OF_TYPE = {"Real": "float", "Integer": "int", "Enumeration": "int", "Boolean": "bool", "String": "str"}
+
+
+@dataclass(frozen=True)
+class Layout:
+    """The columns of one sweep's table."""
+
+    parameters: dict[str, str]  # name -> kind ("float", "int", "bool", "str")
+    checks: tuple[str, ...]  # check labels
+    settling: tuple[str, ...]  # variables
+
+    def kinds(self) -> dict[str, str]:
+        """Column name -> kind, in column order."""
+        kinds = {"run": "int", **self.parameters, "complete": "bool", "passed": "bool"}
+        for label in self.checks:
+            kinds[label] = "float"
+            kinds[f"{label} verdict"] = "str"
+        kinds.update({settling_column(v): "float" for v in self.settling})
+        kinds.update(wall_time_s="float", end_time_s="float", error="str")
+        return kinds
+
+    @property
+    def columns(self) -> list[str]:
+        return list(self.kinds())
+
+    def fill(self, row: dict) -> dict:
+        """The row with every column, in order (None where it has no value)."""
+        return {name: row.get(name) for name in self.kinds()}
+
+    def key(self, values: dict[str, object]) -> tuple[str, ...]:
+        """The identity of a run: its parameter values as written in the table."""
+        return tuple(format_value(values[name]) for name in self.parameters)
+
+
+def settling_column(variable: str) -> str:
+    return f"settling_time {variable}"
+
+
+def check_labels(checks) -> tuple[str, ...]:
+    """Column names of a scenario's checks (a repeated label gets ` #2`, ` #3`, ...)."""
+    labels: list[str] = []
+    for check in checks:
+        label = check.label()
+        n = sum(1 for other in labels if other == label or other.startswith(f"{label} #"))
+        labels.append(label if n == 0 else f"{label} #{n + 1}")
+    return tuple(labels)
+
+
+def format_value(value) -> str:
+    """The text of a value in the CSV (empty for None; floats round-trip exactly)."""
+    if value is None:
+        return ""
+    if isinstance(value, float):
+        return repr(value)
+    return str(value)
+
+
+def parse_value(text: str, kind: str):
+    return None if text == "" else _PARSE[kind](text)
+
+
+class Table:
+    """The CSV at `path`: read back, appended to row by row, and rewritten in order at the end."""
+
+    def __init__(self, path: Path, layout: Layout):
+        self.path = Path(path)
+        self.layout = layout
+        self.kinds = layout.kinds()
+        self._file = None
+        self._writer = None
+
+    def read(self) -> list[dict]:
+        """The rows already in the table (a row cut short by an interruption is dropped)."""
+        if not self.path.is_file() or self.path.stat().st_size == 0:
+            return []
+        with open(self.path, newline="") as f:
+            reader = csv.reader(f)
+            header = next(reader, [])
+            if header != list(self.kinds):
+                raise UserError(
+                    f"{self.path}: made by another sweep (other parameters, checks or settling variables); "
+                    "give another --out, or --restart to replace it"
+                )
+            n = len(header)
+            return [
+                {name: parse_value(text, self.kinds[name]) for name, text in zip(header, fields)}
+                for fields in reader
+                if len(fields) == n
+            ]
+
+    def append(self, row: dict) -> None:
+        """Write one row now (the header first when the file is new)."""
+        if self._file is None:
+            fresh = not self.path.is_file() or self.path.stat().st_size == 0
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+            self._file = open(self.path, "a", newline="")
+            self._writer = csv.writer(self._file)
+            if fresh:
+                self._writer.writerow(self.kinds)
+        self._writer.writerow(format_value(row.get(name)) for name in self.kinds)
+        self._file.flush()
+
+    def close(self) -> None:
+        if self._file is not None:
+            self._file.close()
+            self._file = self._writer = None
+
+    def write(self, rows: list[dict]) -> list[Path]:
+        """Replace the table by `rows` in this order; also as Parquet when pyarrow is installed."""
+        self.close()
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        staging = self.path.with_name(f".{self.path.name}.tmp")
+        with open(staging, "w", newline="") as f:
+            writer = csv.writer(f)
+            writer.writerow(self.kinds)
+            writer.writerows([format_value(row.get(name)) for name in self.kinds] for row in rows)
+        os.replace(staging, self.path)
+        written = [self.path]
+        parquet = write_parquet(self.path.with_suffix(".parquet"), rows, self.kinds)
+        if parquet is not None:
+            written.append(parquet)
+        return written
+
+
+def write_parquet(path: Path, rows: list[dict], kinds: dict[str, str]) -> Path | None:
+    """The rows as a typed Parquet file; None (nothing written) without pyarrow."""
+    try:
+        import pyarrow as pa
+        import pyarrow.parquet as pq
+    except ImportError:
+        return None
+    types = {"float": pa.float64(), "int": pa.int64(), "bool": pa.bool_(), "str": pa.string()}
+    schema = pa.schema([(name, types[kind]) for name, kind in kinds.items()])
+    table = pa.Table.from_pydict({name: [row.get(name) for row in rows] for name in kinds}, schema=schema)
+    pq.write_table(table, path)
+    return path

@@ -1,0 +1,125 @@
+"""One run of a sweep, in a worker process: the system checked and the FMUs loaded once per worker.
+
+A worker (a local process of the pool, or a thread of a Dask worker) keeps a `State` per sweep:
+the checked system and `ReusedInstances`, which keeps every FMU loaded and
+instantiated across runs (fmi2Reset between runs; a new instance when the FMU refuses the reset
+or its instance died). `run` turns one run into one row of the table; it never raises: any
+failure, an FMU's error or a bad value, becomes a row with `complete` False and the message.
+A run's CSV and JSON go to a temporary folder, removed after the run, unless the job keeps them.
+"""
+
+from __future__ import annotations
+
+import tempfile
+import threading
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+from time import perf_counter
+
+from orchestrator.checks import settling_time
+from orchestrator.execution import Instances
+from orchestrator.fmu import FmuInfo
+from orchestrator.run import RunOptions, execute, load_system, prepare
+from orchestrator.scenario import Scenario
+from orchestrator.slave import Slave
+from orchestrator.system import CheckedSystem
+
+from .table import Layout, settling_column
+
+
+@dataclass(frozen=True)
+class Job:
+    """What every run of one sweep shares; sent to the workers with each run."""
+
+    token: str  # names this sweep, so that a worker sets up once per sweep
+    scenario: Scenario
+    options: RunOptions  # the base options (file paths absolute); each run adds its overrides
+    layout: Layout
+    band: float = 0.02  # settling band, a fraction of the change
+    keep_runs: Path | None = None  # folder for each run's CSV and JSON (None: not kept)
+
+
+class ReusedInstances(Instances):
+    """Slaves kept loaded across runs: reset for the next run instead of loaded anew."""
+
+    def __init__(self):
+        self.slaves: dict[str, Slave] = {}
+
+    def acquire(self, name: str, info: FmuInfo, start: float, stop: float) -> Slave:
+        slave = self.slaves.get(name)
+        if slave is not None and slave.info.sha256 == info.sha256:
+            slave.reset(start, stop)
+            return slave
+        if slave is not None:
+            self.slaves.pop(name).free()
+        self.slaves[name] = super().acquire(name, info, start, stop)
+        return self.slaves[name]
+
+    def release(self, slave: Slave) -> None:
+        slave.terminate()
+
+    def close(self) -> None:
+        for slave in self.slaves.values():
+            slave.free()
+        self.slaves.clear()
+
+
+@dataclass
+class State:
+    """A worker's set-up for one sweep."""
+
+    token: str
+    checked: CheckedSystem
+    instances: ReusedInstances = field(default_factory=ReusedInstances)
+
+
+_local = threading.local()
+
+
+def start(job: Job) -> State:
+    """The worker's state for `job`, set up on first use (the process pool's initializer)."""
+    state = getattr(_local, "state", None)
+    if state is not None and state.token == job.token:
+        return state
+    if state is not None:
+        state.instances.close()
+    _local.state = State(job.token, load_system(job.options))
+    return _local.state
+
+
+def run(job: Job, index: int, values: dict[str, object]) -> dict:
+    """Run `index` of the sweep with the parameter `values`: its row of the table."""
+    began = perf_counter()
+    row: dict = {"run": index, **values, "complete": False, "passed": False}
+    try:
+        state = start(job)
+        with tempfile.TemporaryDirectory(prefix="quadcosim-run-") as scratch:
+            out = job.keep_runs / f"run-{index:05d}" if job.keep_runs else Path(scratch)
+            overrides = {**job.options.overrides, **values}
+            options = replace(job.options, out_dir=out, plot=False, overrides=overrides)
+            report = execute(prepare(job.scenario, options, state.checked), state.instances)
+            row.update(measure(report, job.layout, job.band))
+    except Exception as error:  # noqa: BLE001 - a failed run is a row, never a lost sweep
+        row["error"] = f"{type(error).__name__}: {error}" if not str(error) else str(error)
+        row["wall_time_s"] = perf_counter() - began
+    return row
+
+
+def measure(report, layout: Layout, band: float) -> dict:
+    """The result columns of a finished (or failed) run."""
+    outcome = report.outcome
+    row = {
+        "complete": outcome.complete,
+        "passed": report.passed,
+        "wall_time_s": outcome.wall_time_s,
+        "end_time_s": outcome.end_time,
+        "error": outcome.error,
+    }
+    for label, check in zip(layout.checks, report.checks):
+        row[label] = check.value
+        row[f"{label} verdict"] = "PASS" if check.passed else "FAIL"
+    if outcome.complete:
+        t = report.columns["time"]
+        for variable in layout.settling:
+            row[settling_column(variable)] = settling_time(t, report.columns[variable], band)
+    return row
