@@ -147,6 +147,12 @@ def read_fmu(path: str | Path) -> FmuInfo:
         raise UserError(f"{path}: no such FMU file")
     if not zipfile.is_zipfile(path):
         raise UserError(f"{path}: not an FMU (not a zip archive)")
+    try:
+        with zipfile.ZipFile(path) as zf:
+            members = zf.infolist()
+    except zipfile.BadZipFile as error:
+        raise UserError(f"{path}: not an FMU (a broken zip archive: {error})") from None
+    refuse_unsafe_members(path, members)  # before anything is read from it or extracted
     sha = file_hash(path)
     if sha in _INFOS:
         return dataclasses.replace(_INFOS[sha], path=path)
@@ -155,13 +161,14 @@ def read_fmu(path: str | Path) -> FmuInfo:
     except Exception as error:  # fmpy raises plain Exceptions for missing or malformed XML
         raise UserError(f"{path}: cannot read modelDescription.xml: {' '.join(str(error).split())}") from None
     if md.fmiVersion != "2.0":
-        raise UserError(f"{path}: FMI {md.fmiVersion} FMU; this master runs FMI 2.0 co-simulation FMUs")
+        raise UserError(
+            f"{path}: FMI {md.fmiVersion} is not supported; this master runs FMI 2.0 co-simulation FMUs"
+        )
     if md.coSimulation is None:
-        raise UserError(f"{path}: no CoSimulation interface (model exchange only)")
+        raise UserError(f"{path}: no CoSimulation interface (model exchange only) is not supported")
     binary = f"binaries/{fmpy.platform}/{md.coSimulation.modelIdentifier}{fmpy.sharedLibraryExtension}"
-    with zipfile.ZipFile(path) as zf:
-        if binary not in zf.namelist():
-            raise UserError(f"{path}: no binary for this platform ({binary})")
+    if binary not in {member.filename for member in members}:
+        raise UserError(f"{path}: no binary for this platform ({binary})")
     variables = {}
     for v in md.modelVariables:
         unit = v.unit if v.unit is not None else (v.declaredType.unit if v.declaredType is not None else None)
@@ -239,12 +246,16 @@ def unsafe_member(member: zipfile.ZipInfo) -> str | None:
     return None
 
 
+def refuse_unsafe_members(archive: Path, members: list[zipfile.ZipInfo]) -> None:
+    """UserError naming the first member of `archive` that `unsafe_member` refuses."""
+    for member in members:
+        reason = unsafe_member(member)
+        if reason:
+            raise UserError(f"{archive}: refusing to extract {reason}")
+
+
 def safe_extract(archive: Path, target: Path) -> None:
     """Extract a zip archive after checking every member; UserError naming the first bad one."""
     with zipfile.ZipFile(archive) as zf:
-        members = zf.infolist()
-        for member in members:
-            reason = unsafe_member(member)
-            if reason:
-                raise UserError(f"{archive}: refusing to extract {reason}")
+        refuse_unsafe_members(archive, zf.infolist())
         zf.extractall(target)
