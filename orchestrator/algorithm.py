@@ -243,7 +243,7 @@ class Adaptive(Algorithm):
             error = float(np.max(np.abs(big - small) / scale)) if big.size else 0.0
             if not math.isfinite(error):
                 error = math.inf
-            factor = 0.9 / math.sqrt(error) if error > 0 else 2.0
+            factor = 0.9 / math.sqrt(error) if error > 0 else 2.0  # the local coupling error is O(H^2)
             if error <= 1.0:
                 self.h = min(self.max_step, H * min(2.0, factor))
                 self.steps += 1

@@ -40,7 +40,6 @@ from components.trim import trim as trim_of
 from .algorithm import MASTERS
 from .checks import Check
 from .errors import UserError
-from .manipulator import Event
 from .system import Endpoint
 
 if sys.version_info >= (3, 11):
@@ -85,15 +84,18 @@ class Scenario:
         """Flat `instance.variable -> value`: the trim's values, then [parameters] over them."""
         values: dict[str, object] = {}
         if self.trim is not None:
-            params = load_parameters()
-            body = {
+            body = {  # a value that is no number is refused later, by the FMU's variable type
                 k.split(".", 1)[1]: float(v)
                 for k, v in self.parameters.items()
-                if k.startswith("body.") and k.split(".", 1)[1] in BODY_FIELDS
+                if k.startswith("body.")
+                and k.split(".", 1)[1] in BODY_FIELDS
+                and isinstance(v, (int, float))
+                and not isinstance(v, bool)
             }
-            if body:
-                params = params.replace(**body)
-            t = trim_of(self.trim, params)
+            try:
+                t = trim_of(self.trim, load_parameters().replace(**body))
+            except (ValueError, ArithmeticError) as error:  # ParameterError, math domain error
+                raise UserError(f"{self.path}: trim {phases.NAMES[self.trim]!r}: {error}") from None
             for i, w in enumerate(t.w, start=1):
                 values[f"propulsion.w{i}_0"] = w
             U1, U2, U3, U4 = unmix(*t.V)
@@ -108,13 +110,6 @@ class Scenario:
             )
         values.update(self.parameters)
         return values
-
-    def manager_events(self) -> list[Event]:
-        return [
-            Event(time, Endpoint.parse(name), value)
-            for time, sets in self.events
-            for name, value in sets.items()
-        ]
 
 
 def builtin_scenarios() -> dict[str, Path]:
@@ -220,12 +215,11 @@ def parse_scenario(table: dict, path: Path, source: str = "") -> Scenario:
         events.append((_number(event["time"], f"{where}: time"), _values(event["set"], where)))
         if not 0.0 <= events[-1][0] <= stop:
             raise UserError(f"{where}: event time {events[-1][0]:g} s is outside 0..{stop:g} s")
-    checks = tuple(
-        Check.parse(check, _where(path, source, "[[checks]]", k))
-        if isinstance(check, dict)
-        else _fail(f"{path}: checks must be [[checks]] tables")
-        for k, check in enumerate(table.get("checks", []))
-    )
+    checks = []
+    for k, check in enumerate(table.get("checks", [])):
+        if not isinstance(check, dict):
+            raise UserError(f"{path}: checks must be [[checks]] tables")
+        checks.append(Check.parse(check, _where(path, source, "[[checks]]", k)))
     return Scenario(
         path.stem,
         path,
@@ -238,10 +232,6 @@ def parse_scenario(table: dict, path: Path, source: str = "") -> Scenario:
         trim,
         parameters,
         tuple(events),
-        checks,
+        tuple(checks),
         dict(multiples),
     )
-
-
-def _fail(message: str):
-    raise UserError(message)

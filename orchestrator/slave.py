@@ -5,13 +5,16 @@ ctypes arrays built once by `configure`: one fmi2SetReal/fmi2SetInteger/fmi2SetB
 and step over the connected inputs, one fmi2Get* per type over every output, no per-step
 allocation. Time spent inside the FMU's calls is summed in `time_ns`. The FMU is instantiated
 with logging on and a logger that keeps its last messages, so that an error quotes the FMU's own
-words. Any status worse than fmi2Warning raises SlaveError; after fmi2Error or fmi2Fatal the
-instance is only freed, never called again.
+words. Any status worse than fmi2Warning raises SlaveError. After fmi2Error the instance is only
+freed (fmi2FreeInstance), never called again. After fmi2Fatal, FMI 2.0 forbids any further call
+to any instance of that FMU: they are abandoned, not freed (pythonfmu has already released a
+fatal instance, and freeing it again corrupts the host's memory); their callbacks are kept alive.
 """
 
 from __future__ import annotations
 
 import ctypes
+import weakref
 from collections import deque
 from pathlib import Path
 from time import perf_counter_ns
@@ -57,6 +60,13 @@ except Exception:  # pragma: no cover - platforms without fmpy's logging library
     addLoggerProxy = None
 
 
+#: Extraction folders of FMUs that answered fmi2Fatal, and the abandoned instances of them.
+_FATAL: set[str] = set()
+_ABANDONED: list = []
+#: Instantiated slaves by instance name, for routing log messages.
+_LIVE: weakref.WeakValueDictionary[bytes, Slave] = weakref.WeakValueDictionary()
+
+
 class SlaveError(RunError):
     """An FMU call answered fmi2Discard, fmi2Error or fmi2Fatal (or instantiation failed)."""
 
@@ -90,7 +100,7 @@ class Slave:
         self.time = 0.0  # current communication point [s]
         self.time_ns = 0  # time spent inside this FMU's calls [ns]
         self.messages: deque[tuple[int, str]] = deque(maxlen=keep_messages)
-        self.dead = False  # after fmi2Error or fmi2Fatal: only fmi2FreeInstance may follow
+        self.dead = False  # after fmi2Error or fmi2Fatal: no call but fmi2FreeInstance (Error only)
         self.inputs: tuple[Batch, ...] = ()
         self.outputs: tuple[Batch, ...] = ()
         self._component = None
@@ -114,8 +124,11 @@ class Slave:
 
     # -- messages -------------------------------------------------------------------------
     def _log(self, env, instance, status, category, message):
+        # pythonfmu FMUs in one process may all call the logger of the last instantiated one:
+        # the instance name says whose message it is
+        target = _LIVE.get(instance, self) if instance else self
         text = message.decode("utf-8", "replace") if message else ""
-        self.messages.append((status, " ".join(text.split())))
+        target.messages.append((status, " ".join(text.split())))
 
     def last_message(self) -> str:
         """The FMU's last logged messages of status Discard or worse (else its last message)."""
@@ -138,6 +151,8 @@ class Slave:
     def _fail(self, function: str, status: int):
         if status >= 3:
             self.dead = True
+        if status == 4:
+            _FATAL.add(self._fmu.unzipDirectory)
         raise SlaveError(self, function, status)
 
     def instantiate(self, start_time: float, stop_time: float | None) -> None:
@@ -151,6 +166,7 @@ class Slave:
         if not self._component:
             self._component = None
             raise SlaveError(self, "fmi2Instantiate", None)
+        _LIVE[self.name.encode()] = self
         self._call(
             "fmi2SetupExperiment",
             0,
@@ -168,18 +184,28 @@ class Slave:
         self._initialized = True
 
     def free(self) -> None:
-        """fmi2Terminate (when healthy) and fmi2FreeInstance; safe to call more than once."""
-        if self._component is None:
+        """fmi2Terminate (when healthy), fmi2FreeInstance, unload the library; safe to call twice.
+
+        An instance of an FMU that answered fmi2Fatal is abandoned instead (see the module's notes).
+        """
+        if self._fmu is None:
+            return
+        if self._fmu.unzipDirectory in _FATAL:
+            _ABANDONED.append((self._fmu, self._callbacks))
+            self._component = self._fmu = None
             return
         try:
-            if self._initialized and not self.dead:
-                status = self._fmu.dll.fmi2Terminate(self._component)
-                if status >= 3:
-                    self.dead = True
-            self._fmu.dll.fmi2FreeInstance(self._component)
+            if self._component is not None:
+                if self._initialized and not self.dead:
+                    if self._fmu.dll.fmi2Terminate(self._component) >= 3:
+                        self.dead = True
+                self._fmu.dll.fmi2FreeInstance(self._component)
         finally:
+            if _LIVE.get(self.name.encode()) is self:
+                del _LIVE[self.name.encode()]
             self._component = None
             self._fmu.freeLibrary()
+            self._fmu = None
 
     # -- values by name (setup, events, tests) ---------------------------------------------
     def set_value(self, name: str, value) -> None:

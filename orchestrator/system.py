@@ -175,7 +175,7 @@ def check_values(
                 "tunable parameters can change during a run"
             )
         if not tunable and not variable.settable:
-            raise UserError(f"{origin}: {end} is a {variable.causality} and takes no start value")
+            raise UserError(f"{origin}: {end} is {_article(variable.causality)} and takes no start value")
         result[end] = coerce(variable, value, f"{origin}: {end}")
     return result
 
@@ -187,11 +187,6 @@ def _lookup(end: Endpoint, infos: dict[str, FmuInfo], origin: str) -> Variable:
     if end.variable not in info.variables:
         raise UserError(f"{origin}: {info.label()} ({end.instance}) has no variable {end.variable!r}")
     return info.variables[end.variable]
-
-
-def lookup(name: str, infos: dict[str, FmuInfo], origin: str) -> Variable:
-    """The variable `instance.variable`; UserError naming `origin` when there is none."""
-    return _lookup(Endpoint.parse(name, origin), infos, origin)
 
 
 def coerce(variable: Variable, value, where: str):

@@ -146,9 +146,16 @@ def build(
     return fmu
 
 
-def build_lag(directory: Path, name: str = "QcTestLag", can_get_and_set_state: bool = True) -> Path:
-    """The lag FMU (no feedthrough); `name` picks the file name so that two builds can coexist."""
-    fmu = build(directory / "lag", "qc_test_lag", LAG, LAG_UNITS, {"y": []}, can_get_and_set_state)
+def build_lag(
+    directory: Path, name: str = "QcTestLag", can_get_and_set_state: bool = True, module: str = ""
+) -> Path:
+    """The lag FMU (no feedthrough) as `directory/name.fmu`.
+
+    Another `module` suffix gives a different FMU file (its own extraction and library): one that
+    is driven into fmi2Fatal, after which FMI 2.0 allows no call to that FMU's library.
+    """
+    module_name = f"qc_test_lag{'_' + module if module else ''}"
+    fmu = build(directory / f"lag{module}", module_name, LAG, LAG_UNITS, {"y": []}, can_get_and_set_state)
     target = directory / f"{name}.fmu"
     if fmu != target:
         shutil.copy(fmu, target)

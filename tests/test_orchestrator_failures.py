@@ -1,0 +1,122 @@
+"""A run that fails half-way: one line naming instance, time and the FMU's message; partial results kept."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+from orchestrator_support import build_gain, build_lag
+
+from orchestrator.run import RunOptions, execute, load_system, prepare
+from orchestrator.scenario import load_scenario
+from orchestrator.system import Connection, Endpoint, System, check_system
+
+SCENARIO = """
+description = "a lag in a loop with a gain, told to fail"
+stop_time = 0.2
+step = 0.001
+[parameters]
+"lag.{what}" = 0.05
+"""
+
+
+@pytest.fixture(scope="module")
+def loop(tmp_path_factory):
+    """gain <-> lag; the lag is a build of its own (it goes fatal, which poisons its library)."""
+    folder = tmp_path_factory.mktemp("failing")
+    E = Endpoint.parse
+    system = System(
+        "loop",
+        {"gain": build_gain(folder), "lag": build_lag(folder, "FatalLag", module="fatal")},
+        [Connection(E("gain.y"), E("lag.u")), Connection(E("lag.y"), E("gain.u"))],
+    )
+    return check_system(system)
+
+
+def failing_run(loop, tmp_path, what):
+    path = tmp_path / f"{what}.toml"
+    path.write_text(SCENARIO.format(what=what))
+    prepared = prepare(load_scenario(path), RunOptions(out_dir=tmp_path / "out"), loop)
+    return execute(prepared)
+
+
+@pytest.mark.parametrize(
+    "what, status, message",
+    [
+        (
+            "fail_at",
+            "fmi2Fatal",
+            "lag: the test asked me to fail | "
+            "Fatal py exception encountered: [doStep] PyObject_CallMethod unknown error",
+        ),
+        ("discard_at", "fmi2Discard", "lag: step refused on purpose"),
+    ],
+)
+def test_a_failing_fmu_stops_the_run_with_one_line_and_keeps_what_was_computed(
+    loop, tmp_path, what, status, message
+):
+    report = failing_run(loop, tmp_path, what)
+    o = report.outcome
+    assert not o.complete and not report.passed
+    assert o.error == f"lag: fmi2DoStep at t = 0.05 s returned {status}: {message}"
+    t = report.columns["time"]
+    assert len(t) == 51 and t[-1] == pytest.approx(0.05, abs=1e-12)  # every point up to the failing step
+    assert np.all(np.isfinite(report.columns["lag.y"])) and report.columns["lag.y"][-1] > 0
+    figures = json.loads(report.json.read_text())["figures"]
+    assert figures["complete"] is False and figures["error"] == o.error and figures["steps"] == 50
+    assert report.png is not None and report.png.stat().st_size > 0  # the figure of the partial run
+
+
+def test_after_a_fatal_error_the_fmu_is_never_called_again(loop, tmp_path):
+    from orchestrator import slave as slave_module
+    from orchestrator.algorithm import FixedStep
+    from orchestrator.execution import Execution
+
+    values = {Endpoint("lag", "fail_at"): 0.01}
+    execution = Execution(loop, FixedStep(), 0.0, 0.1, 0.001, start_values=values)
+    outcome = execution.run()
+    assert "fmi2Fatal" in outcome.error
+    lag, gain = execution.slaves["lag"], execution.slaves["gain"]
+    assert lag.dead and not gain.dead
+    # FMI 2.0: after fmi2Fatal no function of that FMU may be called, not even fmi2FreeInstance
+    # (pythonfmu has released the instance; freeing it again corrupts memory). It is abandoned
+    # with its callbacks kept alive; the healthy gain is terminated, freed and unloaded.
+    abandoned = [fmu for fmu, _ in slave_module._ABANDONED]
+    assert lag._fmu is None and gain._fmu is None
+    assert any(fmu.unzipDirectory == str(slave_module.extract_fmu(loop.infos["lag"])) for fmu in abandoned)
+    assert not any(
+        fmu.unzipDirectory == str(slave_module.extract_fmu(loop.infos["gain"])) for fmu in abandoned
+    )
+
+
+def test_an_fmu_refusing_a_value_mid_run_fails_the_cli_run_with_partial_results(tmp_path, capsys):
+    from orchestrator.cli import main
+
+    path = tmp_path / "bad-event.toml"
+    path.write_text(
+        'description = "hover, then an impossible supply voltage at 0.5 s"\n'
+        'stop_time = 1.0\nstep = 0.001\ntrim = "hover"\n'
+        '[[events]]\ntime = 0.5\nset = { "controller.V_max" = -1.0 }\n'
+        '[[checks]]\nkind = "max_abs"\nvariable = "body.z"\nbelow = 1e-6\n'
+    )
+    assert main(["run", str(path), "--out", str(tmp_path / "out"), "--no-plot"]) == 1
+    out = capsys.readouterr().out
+    assert "FAILED at t = 0.5 s: controller: fmi2DoStep at t = 0.5 s returned fmi2Discard: " in out
+    assert "V_max = -1.0 refused" in out
+    document = json.loads((tmp_path / "out" / "bad-event.json").read_text())
+    assert document["figures"]["complete"] is False and document["checks"] == []
+    rows = (tmp_path / "out" / "bad-event.csv").read_text().splitlines()
+    assert rows[0].startswith("time,controller.V1,") and len(rows) == 1 + 501
+
+
+def test_a_bad_start_value_is_refused_by_the_fmu_before_the_first_step(tmp_path):
+    checked = load_system(RunOptions())
+    prepared = prepare(
+        load_scenario("hover"), RunOptions(out_dir=tmp_path, overrides={"body.m": "0"}), checked
+    )
+    report = execute(prepared)
+    assert not report.outcome.complete
+    assert report.outcome.error.startswith("body: fmi2DoStep at t = 0 s returned fmi2Discard: ")
+    assert "m = 0.0 refused" in report.outcome.error
+    assert len(report.columns["time"]) == 1  # the initial point is recorded

@@ -1,0 +1,189 @@
+"""SSP 1.0 archives: valid against the standard's schema, read back by us and by fmpy, safe to open."""
+
+from __future__ import annotations
+
+import dataclasses
+import stat
+import zipfile
+
+import pytest
+from fmpy.ssp.ssd import read_ssd, read_ssv
+
+from orchestrator.errors import UserError
+from orchestrator.ssp import SSD, SSV, read_ssp, write_ssp
+from orchestrator.system import Connection, Endpoint, check_system, default_system
+
+VALUES = {
+    "body": {"z0": 1.0, "ground": True},
+    "controller": {"phase_cmd": 3, "angle_unit": "rad", "Kp1": 0.5},
+}
+
+
+@pytest.fixture(scope="module")
+def system():
+    return default_system()
+
+
+def exported(system, path, ssv_files=False, **changes):
+    return write_ssp(check_system(dataclasses.replace(system, **changes)), path, ssv_files=ssv_files)
+
+
+def test_export_is_valid_ssp_1_0_and_fmpy_reads_it(system, tmp_path):
+    path = exported(system, tmp_path / "quadrotor.ssp", parameters=VALUES)
+    ssd = read_ssd(str(path), validate=True)  # fmpy checks it against the SSP 1.0 XSD
+    assert ssd.version == "1.0"
+    assert [c.name for c in ssd.system.elements] == ["controller", "propulsion", "body"]
+    assert len(ssd.system.connections) == 15
+    body = next(c for c in ssd.system.elements if c.name == "body")
+    values = {p.name: p.value for p in body.parameterBindings[0].parameterValues[0].parameters}
+    assert values == {"z0": "1.0", "ground": "true"}
+    with zipfile.ZipFile(path) as zf:
+        names = set(zf.namelist())
+        ssd_text = zf.read("SystemStructure.ssd").decode()
+    assert names == {
+        "SystemStructure.ssd",
+        "resources/Controller.fmu",
+        "resources/Propulsion.fmu",
+        "resources/RigidBody.fmu",
+    }
+    assert f'xmlns:ssd="{SSD}"' in ssd_text and f'xmlns:ssv="{SSV}"' in ssd_text
+    assert 'unit="rad/s"' in ssd_text and '<ssc:Unit name="rad/s">' in ssd_text
+
+
+def test_round_trip_keeps_instances_connections_and_values(system, tmp_path):
+    back = read_ssp(exported(system, tmp_path / "q.ssp", parameters=VALUES))
+    assert list(back.instances) == list(system.instances)
+    for name in system.instances:
+        assert back.instances[name].read_bytes() == system.instances[name].read_bytes()
+    assert back.connections == system.connections
+    assert back.parameters == VALUES
+
+
+def test_parameter_files_are_valid_ssv_and_read_back(system, tmp_path):
+    path = exported(system, tmp_path / "ssv.ssp", ssv_files=True, parameters=VALUES)
+    with zipfile.ZipFile(path) as zf:
+        assert {"resources/body.ssv", "resources/controller.ssv"} <= set(zf.namelist())
+    assert [p.name for p in read_ssv(str(path), resource="resources/body.ssv", validate=True).parameters] == [
+        "z0",
+        "ground",
+    ]
+    assert read_ssp(path).parameters == VALUES
+
+
+def test_linear_transformations_and_unit_suppression_survive(system, tmp_path):
+    E = Endpoint.parse
+    connections = [c for c in system.connections if str(c.target) != "controller.phi"]
+    connections.append(Connection(E("body.x"), E("controller.phi"), 0.5, 0.25, suppress_unit_conversion=True))
+    back = read_ssp(exported(system, tmp_path / "lt.ssp", connections=connections))
+    assert back.connections[-1] == connections[-1]
+
+
+def _archive(path, members: dict[str, bytes], links=()):
+    with zipfile.ZipFile(path, "w") as zf:
+        for name, data in members.items():
+            zf.writestr(name, data)
+        for name, target in links:
+            info = zipfile.ZipInfo(name)
+            info.external_attr = (stat.S_IFLNK | 0o777) << 16
+            zf.writestr(info, target)
+    return path
+
+
+def _ssd(body: str, version: str = "1.0") -> bytes:
+    return (
+        f'<?xml version="1.0"?><ssd:SystemStructureDescription xmlns:ssd="{SSD}" '
+        f'xmlns:ssc="http://ssp-standard.org/SSP1/SystemStructureCommon" version="{version}" name="s">'
+        f'<ssd:System name="s">{body}</ssd:System></ssd:SystemStructureDescription>'
+    ).encode()
+
+
+@pytest.mark.parametrize(
+    "members, links, message",
+    [
+        (
+            {"SystemStructure.ssd": _ssd(""), "../evil.txt": b"x"},
+            (),
+            "path '../evil.txt' leaves the archive's folder",
+        ),
+        ({"SystemStructure.ssd": _ssd(""), "/etc/evil": b"x"}, (), "absolute path '/etc/evil'"),
+        (
+            {"SystemStructure.ssd": _ssd("")},
+            [("resources/link", "/etc/passwd")],
+            "symbolic link 'resources/link'",
+        ),
+    ],
+    ids=["dot-dot", "absolute", "symlink"],
+)
+def test_unsafe_members_are_refused_before_anything_is_extracted(
+    tmp_path, monkeypatch, members, links, message
+):
+    monkeypatch.setenv("QUADCOSIM_CACHE", str(tmp_path / "cache"))
+    path = _archive(tmp_path / "bad.ssp", members, links)
+    with pytest.raises(UserError, match=f"refusing to extract {message}"):
+        read_ssp(path)
+    assert not (tmp_path / "evil.txt").exists()
+    assert not list((tmp_path / "cache" / "ssp").glob("*/SystemStructure.ssd"))
+
+
+@pytest.mark.parametrize(
+    "ssd, message",
+    [
+        (b"<notxml", "SystemStructure.ssd: "),
+        (_ssd("", version="2.0"), "version '2.0'; this reader takes SSP 1.x"),
+        (
+            _ssd('<ssd:Elements><ssd:Component name="a" source="../a.fmu"/></ssd:Elements>'),
+            "component a: source '../a.fmu' leaves the archive's folder",
+        ),
+        (
+            _ssd('<ssd:Elements><ssd:Component name="a" source="http://x.org/a.fmu"/></ssd:Elements>'),
+            "component a: source 'http://x.org/a.fmu' is not a relative URI inside the archive",
+        ),
+        (
+            _ssd('<ssd:Elements><ssd:Component name="a" source="resources/a.fmu"/></ssd:Elements>'),
+            "component a: resources/a.fmu is not in the archive",
+        ),
+        (
+            _ssd('<ssd:Elements><ssd:System name="inner"/></ssd:Elements>'),
+            "ssd:System 'inner': only FMU components",
+        ),
+    ],
+    ids=["xml", "version", "escaping source", "remote source", "missing fmu", "nested system"],
+)
+def test_unusable_ssd_files_get_one_line_naming_the_problem(tmp_path, monkeypatch, ssd, message):
+    monkeypatch.setenv("QUADCOSIM_CACHE", str(tmp_path / "cache"))
+    with pytest.raises(UserError) as caught:
+        read_ssp(_archive(tmp_path / "x.ssp", {"SystemStructure.ssd": ssd}))
+    assert message in str(caught.value) and "\n" not in str(caught.value)
+
+
+def test_a_connection_written_from_input_to_output_is_read_in_the_data_flow_direction(system, tmp_path):
+    path = exported(system, tmp_path / "q.ssp")
+    with zipfile.ZipFile(path) as zf:
+        members = {n: zf.read(n) for n in zf.namelist()}
+    text = members["SystemStructure.ssd"].decode()
+    text = text.replace(
+        'startElement="controller" startConnector="V1" endElement="propulsion" endConnector="V1"',
+        'startElement="propulsion" startConnector="V1" endElement="controller" endConnector="V1"',
+    )
+    members["SystemStructure.ssd"] = text.encode()
+    back = read_ssp(_archive(tmp_path / "reversed.ssp", members))
+    assert back.connections == system.connections
+
+
+def test_system_level_bindings_use_hierarchical_names_and_win(system, tmp_path):
+    path = exported(system, tmp_path / "q.ssp", parameters={"body": {"z0": 1.0}})
+    with zipfile.ZipFile(path) as zf:
+        members = {n: zf.read(n) for n in zf.namelist()}
+    binding = (
+        '<ssd:ParameterBindings><ssd:ParameterBinding prefix="body."><ssd:ParameterValues>'
+        f'<ssv:ParameterSet xmlns:ssv="{SSV}" version="1.0" name="p"><ssv:Parameters>'
+        '<ssv:Parameter name="z0"><ssv:Real value="2.5"/></ssv:Parameter></ssv:Parameters></ssv:ParameterSet>'
+        "</ssd:ParameterValues></ssd:ParameterBinding></ssd:ParameterBindings>"
+    )
+    text = (
+        members["SystemStructure.ssd"]
+        .decode()
+        .replace('<ssd:System name="quadrotor">', f'<ssd:System name="quadrotor">{binding}', 1)
+    )
+    members["SystemStructure.ssd"] = text.encode()
+    assert read_ssp(_archive(tmp_path / "sys.ssp", members)).parameters == {"body": {"z0": 2.5}}
