@@ -172,8 +172,6 @@ def test_a_bad_step_or_communication_point_is_refused(fmus, model, case):
     fmu.free()
 
 
-
-
 def in_initialization_mode(fmu: Instance) -> None:
     fmu.fmu.setupExperiment(startTime=0.0)
     fmu.fmu.enterInitializationMode()
