@@ -167,6 +167,9 @@ class Slave:
             self._component = None
             raise SlaveError(self, "fmi2Instantiate", None)
         _LIVE[self.name.encode()] = self
+        self._setup_experiment(start_time, stop_time)
+
+    def _setup_experiment(self, start_time: float, stop_time: float | None) -> None:
         self._call(
             "fmi2SetupExperiment",
             0,
@@ -175,6 +178,26 @@ class Slave:
             stop_time is not None,
             0.0 if stop_time is None else stop_time,
         )
+
+    def reset(self, start_time: float, stop_time: float | None) -> bool:
+        """fmi2Reset and fmi2SetupExperiment: ready for another run, the instance kept; False (and
+        nothing done) when the instance died, its FMU answered fmi2Fatal, or it refuses the reset."""
+        if self._component is None or self.dead or self._fmu.unzipDirectory in _FATAL:
+            return False
+        if self._fmu.dll.fmi2Reset(self._component) > 1:
+            return False
+        self.messages.clear()
+        self._initialized = False
+        self.time = start_time
+        self._setup_experiment(start_time, stop_time)
+        return True
+
+    def terminate(self) -> None:
+        """fmi2Terminate when initialised and healthy; the instance stays, for `reset` or `free`."""
+        if self._component is not None and self._initialized and not self.dead:
+            self._initialized = False
+            if self._fmu.dll.fmi2Terminate(self._component) >= 3:
+                self.dead = True
 
     def enter_initialization_mode(self) -> None:
         self._call("fmi2EnterInitializationMode")
