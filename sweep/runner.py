@@ -15,9 +15,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from orchestrator.errors import UserError
+from orchestrator.fmu import Variable
 from orchestrator.run import RunOptions, load_system, prepare
 from orchestrator.scenario import Scenario
-from orchestrator.system import CheckedSystem, Endpoint, check_values, lookup
+from orchestrator.system import CheckedSystem, Endpoint, check_values
 
 from . import backends
 from .params import Parameter, plan
@@ -79,13 +80,19 @@ def _typed_runs(runs: list[dict], checked: CheckedSystem) -> list[dict]:
     return typed
 
 
+def _variable(name: str, checked: CheckedSystem, origin: str) -> Variable | None:
+    end = Endpoint.parse(name, origin)
+    info = checked.infos.get(end.instance)
+    return info.variables.get(end.variable) if info else None
+
+
 def layout_of(scenario: Scenario, sweep: SweepOptions, checked: CheckedSystem) -> Layout:
     """The table's columns; UserError for a settling variable that is not recorded."""
-    kinds = {p.name: KIND_OF_TYPE[lookup(p.name, checked.infos, "--param").type] for p in sweep.parameters}
-    for variable in sweep.settling:
-        v = lookup(variable, checked.infos, "--settling")
-        if v.causality != "output" or v.type != "Real":
-            raise UserError(f"--settling {variable}: not a recorded Real output of the system")
+    kinds = {p.name: KIND_OF_TYPE[_variable(p.name, checked, "--param").type] for p in sweep.parameters}
+    for name in sweep.settling:
+        v = _variable(name, checked, "--settling")
+        if v is None or v.causality != "output" or v.type != "Real":
+            raise UserError(f"--settling {name}: not a recorded Real output of the system")
     return Layout(kinds, check_labels(scenario.checks), tuple(sweep.settling))
 
 

@@ -1,11 +1,11 @@
 """One run of a sweep, in a worker process: the system checked and the FMUs loaded once per worker.
 
 A worker (a local process of the pool, or a thread of a Dask worker) keeps a `State` per sweep:
-the checked system and `ReusedInstances`, which keeps every FMU loaded and
-instantiated across runs (fmi2Reset between runs; a new instance when the FMU refuses the reset
-or its instance died). `run` turns one run into one row of the table; it never raises: any
-failure, an FMU's error or a bad value, becomes a row with `complete` False and the message.
-A run's CSV and JSON go to a temporary folder, removed after the run, unless the job keeps them.
+the checked system and `ReusedInstances`, which keeps every FMU instantiated across runs
+(fmi2Reset between runs; a new slave when the FMU refuses the reset or its instance died).
+`run` turns one run into one row of the table; it never raises: any failure, an FMU's error or
+a bad value, becomes a row with `complete` False and the message. A run's CSV and JSON go to a
+temporary folder, removed after the run, unless the job keeps them.
 """
 
 from __future__ import annotations
@@ -47,10 +47,9 @@ class ReusedInstances(Instances):
 
     def acquire(self, name: str, info: FmuInfo, start: float, stop: float) -> Slave:
         slave = self.slaves.get(name)
-        if slave is not None and slave.info.sha256 == info.sha256:
-            slave.reset(start, stop)
+        if slave is not None and slave.info.sha256 == info.sha256 and slave.reset(start, stop):
             return slave
-        if slave is not None:
+        if slave is not None:  # another FMU, a dead instance, or the FMU refuses fmi2Reset
             self.slaves.pop(name).free()
         self.slaves[name] = super().acquire(name, info, start, stop)
         return self.slaves[name]

@@ -1,0 +1,213 @@
+"""Sweeps of the real FMUs: local processes and a Dask LocalCluster give the table of separate runs;
+failed runs are rows and the rest complete; a resumed sweep runs only what is missing."""
+
+import csv
+import json
+import math
+from pathlib import Path
+
+import pytest
+
+from orchestrator.checks import settling_time
+from orchestrator.cli import main
+from orchestrator.results import load_csv
+from orchestrator.run import RunOptions
+from orchestrator.scenario import load_scenario
+from sweep.params import parse_param
+from sweep.runner import SweepOptions, run_sweep
+
+SCENARIO = """
+description = "released rolled by 0.1 rad at hover trim, short"
+stop_time = 0.6
+step = 0.002
+trim = "hover"
+
+[parameters]
+"body.z0" = 1.0
+"body.phi0" = 0.1
+
+[[checks]]
+kind = "settling"
+variable = "body.phi"
+below = 0.5
+
+[[checks]]
+kind = "max_abs"
+variable = "body.theta"
+below = 1e-3
+
+[[checks]]
+kind = "final"
+variable = "body.phi"
+target = 0.0
+tolerance = 0.01
+after = 0.1
+"""
+GRID = ["controller.Kp1=0.3:0.5:3", "controller.Kd1=0.04:0.07:3"]
+TIMING = {"wall_time_s"}
+
+
+@pytest.fixture(scope="module")
+def scenario_file(tmp_path_factory):
+    path = tmp_path_factory.mktemp("scenario") / "roll.toml"
+    path.write_text(SCENARIO)
+    return path
+
+
+def sweep(scenario_file, out, params, **options):
+    return run_sweep(
+        load_scenario(scenario_file),
+        RunOptions(out_dir=out, plot=options.pop("plot", False)),
+        SweepOptions([parse_param(p) for p in params], progress=False, **options),
+    )
+
+
+def read_table(path: Path) -> list[dict]:
+    with open(path, newline="") as f:
+        return list(csv.DictReader(f))
+
+
+def without_timing(rows):
+    return [{k: v for k, v in row.items() if k not in TIMING} for row in rows]
+
+
+def separate_run(scenario_file, out: Path, values: dict) -> dict:
+    """`quadcosim run` with the values set: its row as the sweep writes it."""
+    sets = [arg for name, value in values.items() for arg in ("--set", f"{name}={value!r}")]
+    status = main(["run", str(scenario_file), "--out", str(out), "--no-plot", *sets])
+    document = json.loads((out / "roll.json").read_text())
+    columns = load_csv(out / "roll.csv")
+    row = {"complete": document["figures"]["complete"], "end_time_s": document["figures"]["end_time_s"]}
+    labels = ["settling body.phi", "max_abs body.theta", "final body.phi [0.1.. s]"]
+    for label, check in zip(labels, document["checks"]):
+        row[label] = check["value"]
+        row[f"{label} verdict"] = "PASS" if check["passed"] else "FAIL"
+    row["passed"] = row["complete"] and all(c["passed"] for c in document["checks"])
+    assert status == (0 if row["passed"] else 1)
+    for variable in ("body.phi", "body.theta", "body.psi"):
+        row[f"settling_time {variable}"] = settling_time(columns["time"], columns[variable], 0.02)
+    return row
+
+
+@pytest.fixture(scope="module")
+def local_grid(scenario_file, tmp_path_factory):
+    out = tmp_path_factory.mktemp("local")
+    summary = sweep(scenario_file, out, GRID, workers=2, plot=True)
+    return out, summary
+
+
+def test_grid_on_local_processes_is_the_table_of_nine_separate_runs(scenario_file, local_grid, tmp_path):
+    out, summary = local_grid
+    assert (summary.planned, summary.ran, summary.skipped, summary.failed) == (9, 9, 0, 0)
+    rows = summary.rows
+    assert [r["run"] for r in rows] == list(range(9))
+    grid = [(kp, kd) for kp in (0.3, 0.4, 0.5) for kd in (0.04, 0.055, 0.07)]
+    assert [(r["controller.Kp1"], r["controller.Kd1"]) for r in rows] == [pytest.approx(g) for g in grid]
+    for k, row in enumerate(rows):
+        values = {name: row[name] for name in ("controller.Kp1", "controller.Kd1")}
+        expected = separate_run(scenario_file, tmp_path / f"run{k}", values)
+        assert {name: row[name] for name in expected} == expected, f"run {k}"
+        assert row["wall_time_s"] > 0 and row["error"] is None
+    # the checks' verdicts differ across the grid: the sweep shows where the gains work
+    assert len({r["settling body.phi verdict"] for r in rows}) == 2
+    assert read_table(out / "roll-sweep.csv")[0]["controller.Kp1"] == "0.3"
+    assert (out / "roll-sweep.png").stat().st_size > 10_000
+
+
+def test_parquet_holds_the_csv_typed(local_grid):
+    pq = pytest.importorskip("pyarrow.parquet")
+    out, summary = local_grid
+    assert pq.read_table(out / "roll-sweep.parquet").to_pylist() == summary.rows
+
+
+def test_same_grid_on_a_dask_local_cluster_gives_the_same_table(scenario_file, local_grid, tmp_path):
+    distributed = pytest.importorskip("distributed")
+    out, _ = local_grid
+    with distributed.LocalCluster(
+        n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None
+    ) as cluster:
+        summary = sweep(scenario_file, tmp_path, GRID, scheduler=cluster.scheduler_address)
+        with distributed.Client(cluster) as client:
+            assert len(client.scheduler_info()["workers"]) == 2
+    assert (summary.ran, summary.failed) == (9, 0)
+    assert without_timing(read_table(tmp_path / "roll-sweep.csv")) == without_timing(
+        read_table(out / "roll-sweep.csv")
+    )
+
+
+def test_failed_runs_are_recorded_and_the_others_complete(scenario_file, tmp_path):
+    # body.m must be > 0: the FMU refuses -1 and -2 with a logged Discard at its first step; one
+    # worker runs them all, so a run after a failure also checks that the reset leaves nothing behind
+    summary = sweep(scenario_file, tmp_path / "sweep", ["body.m=-1,0.5,-2,0.52"], workers=1)
+    rows = summary.rows
+    assert (summary.ran, summary.failed) == (4, 2)
+    assert [r["complete"] for r in rows] == [False, True, False, True]
+    for row in (rows[0], rows[2]):
+        assert "body" in row["error"] and "m = " in row["error"] and "refused" in row["error"]
+        assert row["passed"] is False and row["settling body.phi"] is None
+        assert row["settling body.phi verdict"] is None and row["settling_time body.phi"] is None
+    for k in (1, 3):
+        expected = separate_run(scenario_file, tmp_path / f"run{k}", {"body.m": rows[k]["body.m"]})
+        assert {name: rows[k][name] for name in expected} == expected
+    text = read_table(tmp_path / "sweep" / "roll-sweep.csv")
+    assert text[0]["complete"] == "False" and text[0]["error"] and text[1]["error"] == ""
+
+
+def test_resume_runs_only_what_the_table_lacks(scenario_file, tmp_path):
+    first = sweep(scenario_file, tmp_path, ["controller.Kp1=0.3,0.4"], workers=1)
+    assert (first.ran, first.skipped) == (2, 0)
+    again = sweep(scenario_file, tmp_path, ["controller.Kp1=0.3,0.4"], workers=1)
+    assert (again.ran, again.skipped) == (0, 2) and again.rows == first.rows
+    # interrupted while writing the third row: that row is run again, the others are kept as they were
+    table = tmp_path / "roll-sweep.csv"
+    text = table.read_text()
+    table.write_text(text + text.splitlines()[-1][:20])
+    grown = sweep(scenario_file, tmp_path, ["controller.Kp1=0.2,0.3,0.4"], workers=1)
+    assert (grown.ran, grown.skipped) == (1, 2)
+    assert [r["controller.Kp1"] for r in grown.rows] == [0.2, 0.3, 0.4]
+    assert grown.rows[1:] == [{**r, "run": k + 1} for k, r in enumerate(first.rows)]  # same wall times
+    assert len(read_table(table)) == 3
+    fresh = sweep(scenario_file, tmp_path, ["controller.Kp1=0.3"], workers=1, restart=True)
+    assert (fresh.ran, len(read_table(table))) == (1, 1)
+
+
+def test_retry_failed_runs_only_the_failed(scenario_file, tmp_path):
+    sweep(scenario_file, tmp_path, ["body.m=-1,0.5"], workers=1)
+    retried = sweep(scenario_file, tmp_path, ["body.m=-1,0.5"], workers=1, retry_failed=True)
+    assert (retried.ran, retried.skipped, retried.failed) == (1, 1, 1)
+    assert len(read_table(tmp_path / "roll-sweep.csv")) == 2
+
+
+def test_random_samples_and_a_line_plot(scenario_file, tmp_path):
+    params = ["body.phi0=uniform:-0.1:0.1"]
+    summary = sweep(scenario_file, tmp_path, params, samples=3, seed=5, workers=2, plot=True)
+    assert summary.ran == 3 and len({r["body.phi0"] for r in summary.rows}) == 3
+    assert all(-0.1 <= r["body.phi0"] < 0.1 and r["complete"] for r in summary.rows)
+    assert (tmp_path / "roll-sweep.png").is_file()
+    assert sweep(scenario_file, tmp_path, params, samples=3, seed=5).ran == 0
+
+
+def test_bad_sweeps_are_user_errors_before_any_run(scenario_file, tmp_path, capsys):
+    cases = [
+        (["--param", "controller.nope=1,2"], "has no variable 'nope'"),
+        (["--param", "controller.Kp1=a,b"], "controller.Kp1 is Real; 'a' is not one"),
+        (["--param", "controller.Kp1=1,2", "--metric", "nope"], "--metric 'nope': not a numeric column"),
+        (["--param", "controller.Kp1=1,2", "--settling", "controller.Kp1"], "not a recorded Real output"),
+        (["--param", "body.phi0=uniform:0:1"], "random parameters need --samples N"),
+    ]
+    for args, message in cases:
+        status = main(["sweep", str(scenario_file), "--out", str(tmp_path), *args])
+        err = capsys.readouterr().err
+        assert status == 2 and message in err and err.count("\n") == 1, (args, err)
+    assert not any(tmp_path.iterdir())
+
+
+def test_cli_sweep_prints_a_summary_and_exits_1_when_a_run_failed(scenario_file, tmp_path, capsys):
+    args = ["sweep", str(scenario_file), "--out", str(tmp_path), "--workers", "1", "--no-plot"]
+    assert main([*args, "--param", "body.m=0.5,-1", "--keep-runs"]) == 1
+    out = capsys.readouterr().out
+    assert "2 runs, 0 already in the table, 2 run on local processes; 1 complete, 1 failed" in out
+    assert "FAILED run 1 (body.m=-1.0)" in out
+    assert (tmp_path / "roll-runs" / "run-00000" / "roll.csv").is_file()
+    assert main([*args, "--param", "body.m=0.5"]) == 0
+    assert math.isfinite(float(read_table(tmp_path / "roll-sweep.csv")[0]["end_time_s"]))
