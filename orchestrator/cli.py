@@ -1,7 +1,8 @@
 """`quadcosim`: the command line (shared/design/INTERFACES.md).
 
 Exit status: 0 when everything passed, 1 when a run failed or a check did not pass (the results
-are written anyway), 2 for a user mistake (one line per problem on stderr, never a traceback).
+are written anyway), 2 for a user mistake (one line per problem on stderr, never a traceback),
+130 when Ctrl-C stopped a run (its partial results are written, marked incomplete).
 """
 
 from __future__ import annotations
@@ -168,7 +169,20 @@ def cmd_run(args) -> int:
         if bar is not None:
             bar.close()
     _print_report(result)
+    if result.outcome.interrupted:
+        return _interrupted([result])
     return 0 if result.passed else 1
+
+
+def _interrupted(reports) -> int:
+    """Say where the partial results of an interrupted run are; the exit status of Ctrl-C."""
+    last = reports[-1]
+    print(
+        f"quadcosim: interrupted at t = {last.outcome.end_time:.6g} s: partial results kept, marked "
+        f"incomplete, in {last.csv} and {last.json}",
+        file=sys.stderr,
+    )
+    return 130
 
 
 def _checked(args):
@@ -196,7 +210,11 @@ def cmd_check(args) -> int:
         finally:
             if bar is not None:
                 bar.close()
+        if reports[-1].outcome.interrupted:
+            break
     print(table(reports))
+    if reports[-1].outcome.interrupted:
+        return _interrupted(reports)
     return 0 if all(r.passed for r in reports) else 1
 
 

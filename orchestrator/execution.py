@@ -5,11 +5,16 @@ values, enter and exit initialisation mode, let the algorithm make the outputs c
 step to the stop time: at each communication point the due events are applied, the observers
 record, and the algorithm steps. On any status worse than fmi2Warning the run stops with one
 line naming the instance, the time and the FMU's message; what was recorded stays, marked
-incomplete; every instance is freed whatever happens.
+incomplete; every instance is freed whatever happens. So too on Ctrl-C (SIGINT): the run stops at
+the next communication point, marked incomplete and `interrupted`. The signal only sets a flag,
+because a KeyboardInterrupt raised inside a pythonfmu FMU's Python code would be its fmi2Fatal;
+a second Ctrl-C raises KeyboardInterrupt at once.
 """
 
 from __future__ import annotations
 
+import signal
+import threading
 from dataclasses import dataclass, field
 from time import perf_counter
 
@@ -35,6 +40,39 @@ class Outcome:
     rejected_steps: int = 0
     time_per_fmu_s: dict[str, float] = field(default_factory=dict)
     order: list[str] = field(default_factory=list)
+    interrupted: bool = False  # stopped by Ctrl-C (SIGINT)
+
+
+class Interrupted(RunError):
+    """The user interrupted the run (SIGINT, Ctrl-C); it stopped at a communication point."""
+
+
+class StopOnSigint:
+    """While active, the first SIGINT sets `requested`; a second raises KeyboardInterrupt.
+
+    Active only in the main thread and when SIGINT has Python's default handler (a program that
+    installed its own, or ignores SIGINT, keeps it).
+    """
+
+    def __init__(self):
+        self.requested = False
+        self._previous = None
+
+    def __enter__(self) -> StopOnSigint:
+        main = threading.current_thread() is threading.main_thread()
+        if main and signal.getsignal(signal.SIGINT) is signal.default_int_handler:
+            self._previous = signal.signal(signal.SIGINT, self._handle)
+        return self
+
+    def _handle(self, signum, frame) -> None:
+        if self.requested:
+            raise KeyboardInterrupt
+        self.requested = True
+
+    def __exit__(self, *exc) -> None:
+        if self._previous is not None:
+            signal.signal(signal.SIGINT, self._previous)
+            self._previous = None
 
 
 class Instances:
@@ -94,18 +132,21 @@ class Execution:
         self.manager = manager or ScenarioManager([])
         self.instances = instances or Instances()
         self.slaves: dict[str, Slave] = {}
+        self.sigint = StopOnSigint()
 
     def run(self) -> Outcome:
-        """Run to the stop time (or the first failure); always frees every instance."""
+        """Run to the stop time (or the first failure, or Ctrl-C); always frees every instance."""
         outcome = Outcome()
         try:
-            self._initialize(outcome)
-            for observer in self.observers:
-                observer.start(list(self.slaves.values()), self.start)
-            self._loop(outcome)
+            with self.sigint:
+                self._initialize(outcome)
+                for observer in self.observers:
+                    observer.start(list(self.slaves.values()), self.start)
+                self._loop(outcome)
             outcome.complete = True
         except RunError as error:
             outcome.error = str(error)
+            outcome.interrupted = isinstance(error, Interrupted)
         finally:
             for slave in self.slaves.values():
                 self.instances.release(slave)
@@ -144,6 +185,7 @@ class Execution:
 
     def _loop(self, outcome: Outcome) -> None:
         algorithm, manager, observers = self.algorithm, self.manager, tuple(self.observers)
+        sigint = self.sigint
         stop, end = self.stop, self.stop - 1e-9 * self.step
         for slave in self.slaves.values():
             slave.time_ns = 0
@@ -159,6 +201,8 @@ class Execution:
                 outcome.end_time = t
                 if t >= end:
                     break
+                if sigint.requested:
+                    raise Interrupted("interrupted by SIGINT (Ctrl-C); the results up to here are kept")
                 t = algorithm.do_step(t, min(stop, manager.next_time) if manager.next_time > t else stop)
         finally:
             outcome.wall_time_s = perf_counter() - began
