@@ -28,6 +28,7 @@ import math
 import uuid
 from collections.abc import Callable
 from dataclasses import dataclass
+from operator import attrgetter
 from xml.etree.ElementTree import Element, SubElement
 
 from pythonfmu import Boolean, DefaultExperiment, Fmi2Slave, Integer, Real, String
@@ -152,6 +153,14 @@ def _thawed(value):
     return value
 
 
+def _values_of(names: list[str]) -> Callable[[object], tuple]:
+    """A function of a slave: the values of its attributes `names`, as a tuple."""
+    if len(names) == 1:
+        name = names[0]
+        return lambda slave: (getattr(slave, name),)
+    return attrgetter(*names)
+
+
 class SlaveBase(Fmi2Slave):
     """A pythonfmu slave with checked values, a complete modelDescription and whole-state saves."""
 
@@ -174,6 +183,7 @@ class SlaveBase(Fmi2Slave):
         self.refused: list[str] = []  # calls refused in the wrong state, told by the next doStep
         self.terminated = False
         self.dirty = True  # outputs are out of date with the inputs and parameters
+        self._batches: dict[tuple, tuple] = {}  # (type, value references) -> how to get or set them
 
     # ------------------------------------------------------------------ declarations
     def declare(
@@ -277,6 +287,69 @@ class SlaveBase(Fmi2Slave):
         if self.dirty and (self.feedthrough or not self.initialized):
             self._refresh()
         return getattr(self, name)
+
+    # ------------------------------------------------------------------ batched get and set
+    # pythonfmu's own get_*/set_* call one getter or setter per value; a host asks for the same
+    # value references every step, so each list is resolved once into one attrgetter (get) or
+    # the names of plain inputs (set). Values and messages are those of pythonfmu's path.
+    def _batch(self, kind: type, vrs: list[int]) -> tuple:
+        """(attrgetter of the variables, any output among them, names if all are unchecked inputs)."""
+        key = (kind, tuple(vrs))
+        batch = self._batches.get(key)
+        if batch is None:
+            variables = [self.vars[vr] for vr in vrs]
+            if not variables or not all(isinstance(v, kind) for v in variables):
+                return None  # pythonfmu's path: nothing to do, or its TypeError
+            names = [v.name for v in variables]
+            specs = [self.specs[name] for name in names]
+            inputs = all(spec.causality == "input" and spec.check is None for spec in specs)
+            batch = (
+                _values_of(names),
+                any(spec.causality == "output" for spec in specs),
+                tuple(names) if inputs else None,
+            )
+            if len(self._batches) > 256:  # a host that asks for ever new lists
+                self._batches.clear()
+            self._batches[key] = batch
+        return batch
+
+    def _get(self, kind: type, convert: type, vrs: list[int]) -> list | None:
+        batch = self._batch(kind, vrs)
+        if batch is None:
+            return None
+        values, outputs, _ = batch
+        if outputs and self.dirty and (self.feedthrough or not self.initialized):
+            self._refresh()
+        return list(map(convert, values(self)))
+
+    def _set_inputs(self, kind: type, vrs: list[int], values: list) -> bool:
+        """Set unchecked inputs in one go; False when pythonfmu's path must (a bad or checked value)."""
+        batch = self._batch(kind, vrs)
+        names = None if batch is None else batch[2]
+        if names is None or (kind is Real and not all(map(math.isfinite, values))):
+            return False
+        self.__dict__.update(zip(names, values))
+        if self.errors:
+            for name in names:
+                self.errors.pop(name, None)
+        self.dirty = True
+        return True
+
+    def get_real(self, vrs: list[int]) -> list[float]:
+        values = self._get(Real, float, vrs)
+        return super().get_real(vrs) if values is None else values
+
+    def get_integer(self, vrs: list[int]) -> list[int]:
+        values = self._get(Integer, int, vrs)
+        return super().get_integer(vrs) if values is None else values
+
+    def set_real(self, vrs: list[int], values: list[float]) -> None:
+        if not self._set_inputs(Real, vrs, values):
+            super().set_real(vrs, values)
+
+    def set_integer(self, vrs: list[int], values: list[int]) -> None:
+        if not self._set_inputs(Integer, vrs, values):
+            super().set_integer(vrs, values)
 
     def _guarded(self, what: str, action: Callable[[], None]) -> bool:
         """Run `action`; an exception becomes a pending error under `what`, logged."""
