@@ -5,6 +5,7 @@ uniquely named copies the FMU carries.
 """
 
 import dataclasses
+from operator import attrgetter
 
 from components.controller import ANGLE_UNITS
 from components.controller import Controller as Law
@@ -47,6 +48,8 @@ GAINS = (
 )
 OFFSETS = tuple((f"U{i}_ff", f"open-loop offset added to U{i}") for i in (1, 2, 3, 4))
 FIELDS = tuple(field.name for field in dataclasses.fields(Law))
+LAW_FIELDS = attrgetter(*FIELDS)  # the law's parameters, in its field order
+INPUT_VALUES = attrgetter(*(name for name, *_ in INPUTS))
 
 
 class Controller(SlaveBase):
@@ -63,6 +66,7 @@ class Controller(SlaveBase):
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
         self.defaults = once("parameters", load_parameters)
+        self.law_fields = None  # the parameters `self.law` was made from (evaluate)
         law = Law.from_parameters(self.defaults)
         for name, unit, description in INPUTS:
             self.declare("Real", name, "input", 0.0, description, unit=unit)
@@ -131,8 +135,10 @@ class Controller(SlaveBase):
         )
 
     def evaluate(self) -> None:
-        law = Law(**{name: getattr(self, name) for name in FIELDS})
-        values = law.outputs(*(getattr(self, name) for name, *_ in INPUTS))
+        fields = LAW_FIELDS(self)
+        if fields != self.law_fields:  # a parameter changed since the law was made (or no law yet)
+            self.law, self.law_fields = Law(*fields), fields
+        values = self.law.outputs(*INPUT_VALUES(self))
         (self.V1, self.V2, self.V3, self.V4, self.U1, self.U2, self.U3, self.U4, self.phase) = values
 
     def advance(self, h: float) -> None:
