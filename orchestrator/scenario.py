@@ -20,10 +20,11 @@
     target = 1.0
     tolerance = 1e-6
 
-`trim` sets propulsion.w1_0..w4_0 to the phase's trim speeds, controller.U4_trim to the sum of
-the trim voltages, controller.U1_ff..U3_ff to their U1..U3 (U1 = V1 - V3, U2 = V4 - V2,
-U3 = V1 - V2 + V3 - V4) and controller.phase_cmd to the phase; [parameters] override these. The
-trim uses the paper's parameters with the scenario's body.* values of Table 2 (m, l, b, ...).
+`trim` sets propulsion.w1_0..w4_0 to the phase's trim speeds, propulsion.phaseP_model1..4 (P the
+phase) to the trim's motor models, controller.U4_trim to the sum of the trim voltages,
+controller.U1_ff..U3_ff to their U1..U3 (U1 = V1 - V3, U2 = V4 - V2, U3 = V1 - V2 + V3 - V4) and
+controller.phase_cmd to the phase; [parameters] override these. The trim uses the paper's
+parameters with the scenario's body.* values of Table 2 (m, l, b, ...).
 """
 
 from __future__ import annotations
@@ -96,8 +97,9 @@ class Scenario:
                 t = trim_of(self.trim, load_parameters().replace(**body))
             except (ValueError, ArithmeticError) as error:  # ParameterError, math domain error
                 raise UserError(f"{self.path}: trim {phases.NAMES[self.trim]!r}: {error}") from None
-            for i, w in enumerate(t.w, start=1):
+            for i, (w, model) in enumerate(zip(t.w, t.models), start=1):
                 values[f"propulsion.w{i}_0"] = w
+                values[f"propulsion.phase{self.trim}_model{i}"] = model
             U1, U2, U3, U4 = unmix(*t.V)
             values.update(
                 {

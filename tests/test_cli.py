@@ -1,0 +1,229 @@
+"""`quadcosim` end to end: commands, result files, exit codes, one-line errors, SSP and --replace runs."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from orchestrator.cli import main
+from orchestrator.results import load_csv
+from orchestrator.scenario import builtin_scenarios
+
+PHASES = (
+    "climb",
+    "descend",
+    "pitch-rotation",
+    "x-translation",
+    "roll-rotation",
+    "y-translation",
+    "yaw-rotation",
+)
+NAMES = ["free-fall", "hover", "pitch-step", "yaw-step", "gyroscopic", "hover-recovery"] + [
+    f"phase-{p}" for p in PHASES + ("hover",)
+]
+
+
+def quadcosim(*args: str) -> subprocess.CompletedProcess:
+    """The installed command in a child process (stdout and stderr are pipes, not terminals)."""
+    return subprocess.run([sys.executable, "-m", "orchestrator.cli", *args], capture_output=True, text=True)
+
+
+def test_scenarios_lists_every_scenario_of_the_interface_with_a_description(capsys):
+    assert main(["scenarios"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert sorted(line.split()[0] for line in lines) == sorted(NAMES)
+    assert all(len(line.split(maxsplit=1)) == 2 for line in lines)
+    assert set(builtin_scenarios()) == set(NAMES)
+
+
+def test_run_writes_csv_json_png_and_prints_the_checks(tmp_path):
+    done = quadcosim("run", "hover-recovery", "--out", str(tmp_path), "--stop", "1")
+    assert done.returncode == 1  # psi has not settled to 1e-3 rad after 1 s: that check fails
+    out = done.stdout
+    assert "PASS  settling body.phi = 0.52" in out and "FAIL  final body.psi" in out
+    assert "\r" not in done.stderr and "it/s" not in done.stderr  # no progress bar off a terminal
+    columns = load_csv(tmp_path / "hover-recovery.csv")
+    header = (tmp_path / "hover-recovery.csv").read_text().splitlines()[0].split(",")
+    assert header[0] == "time" and {"body.phi", "propulsion.w1", "controller.V1", "body.gyro_torque"} <= set(
+        header
+    )
+    assert len(columns["time"]) == 1001 and columns["time"][-1] == 1.0
+    document = json.loads((tmp_path / "hover-recovery.json").read_text())
+    settings, figures = document["settings"], document["figures"]
+    assert settings["master"] == "gauss-seidel" and settings["step"] == 0.001 and settings["stop_time"] == 1.0
+    assert settings["scenario"]["name"] == "hover-recovery"
+    assert settings["system"]["stepping_order"] == ["controller", "propulsion", "body"]
+    assert settings["start_values"]["body.phi0"] == pytest.approx(np.radians(10))
+    assert {"fmpy", "numpy", "python", "quadcosim"} <= set(settings["versions"])
+    assert figures["complete"] is True and figures["steps"] == 1000 and figures["rejected_steps"] == 0
+    assert set(figures["time_per_fmu_s"]) == {"controller", "propulsion", "body"}
+    assert 0 < sum(figures["time_per_fmu_s"].values()) < figures["wall_time_s"]
+    png = (tmp_path / "hover-recovery.png").read_bytes()
+    assert png[:8] == b"\x89PNG\r\n\x1a\n" and len(png) > 20_000
+
+
+def test_the_figure_has_the_papers_four_panels_with_units(tmp_path):
+    from orchestrator import plot
+
+    seen = []
+    original = plot.plt.Axes.set_ylabel
+
+    def spy(ax, label, *args, **kwargs):
+        seen.append(label)
+        return original(ax, label, *args, **kwargs)
+
+    columns = {
+        "time": np.linspace(0, 1, 11),
+        **{n: np.zeros(11) for _, _, curves, _ in plot.PANELS for n, _ in curves},
+    }
+    plot.plt.Axes.set_ylabel = spy
+    try:
+        plot.plot_run(columns, tmp_path / "f.png", "t")
+    finally:
+        plot.plt.Axes.set_ylabel = original
+    assert seen == ["position [m]", "angle [deg]", "speed [rad/s]", "voltage [V]"]
+
+
+def test_a_progress_bar_is_shown_on_a_terminal(tmp_path, capsys, monkeypatch):
+    monkeypatch.setattr(sys.stderr, "isatty", lambda: True)
+    main(["run", "hover", "--out", str(tmp_path), "--stop", "0.3", "--no-plot"])
+    assert "|" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(
+    "args, message",
+    [
+        (
+            ["run", "no-such-scenario"],
+            "unknown scenario 'no-such-scenario': `quadcosim scenarios` lists them",
+        ),
+        (["run", "hover", "--set", "body.z0=high"], "--set: body.z0 is Real; 'high' is not one"),
+        (["run", "hover", "--set", "body.zz=1"], "--set: RigidBody.fmu (body) has no variable 'zz'"),
+        (["run", "hover", "--set", "z0"], "--set 'z0': expected SET=VALUE form"),
+        (["run", "hover", "--step", "-1"], "argument --step: '-1' must be > 0"),
+        (
+            ["run", "hover", "--stop", "0.0005"],
+            "stop time 0.0005 s is not a whole number of steps of 0.001 s",
+        ),
+        (["run", "hover", "--master", "newton"], "argument --master: invalid choice: 'newton'"),
+        (["run", "hover", "--replace", "wheels=x.fmu"], "--replace wheels=...: no instance 'wheels'"),
+        (["run", "hover", "--system", "missing.ssp"], "missing.ssp: no such SSP file"),
+        (
+            ["run", "hover", "--multiple", "body=0"],
+            "--multiple body=0: the multiple must be a whole number >= 1",
+        ),
+        (["info", "missing.fmu"], "missing.fmu: no such FMU file"),
+        (["frobnicate"], "argument command: invalid choice: 'frobnicate'"),
+    ],
+)
+def test_user_mistakes_exit_2_with_one_line_and_no_traceback(args, message, tmp_path):
+    done = quadcosim(*args, "--out", str(tmp_path)) if args[0] == "run" else quadcosim(*args)
+    assert done.returncode == 2
+    errors = [line for line in done.stderr.splitlines() if not line.startswith("warning:")]
+    assert len(errors) == 1 and message in errors[0], done.stderr
+    assert "Traceback" not in done.stderr
+
+
+def test_scenario_file_mistakes_name_the_file_and_line(tmp_path):
+    bad = tmp_path / "bad.toml"
+    bad.write_text('description = "x"\nstop_time = 1.0\nstep = 0.001\n[parameters]\n"body.z0" = \n')
+    done = quadcosim("run", str(bad))
+    assert done.returncode == 2 and f"{bad}: Invalid value (at line 5, column 13)" in done.stderr
+    bad.write_text('description = "x"\nstop_time = 1.0\nstep = 0.001\n[parameters]\n"body.zz" = 1.0\n')
+    done = quadcosim("run", str(bad), "--out", str(tmp_path))
+    assert (
+        done.returncode == 2
+        and f"{bad}: parameters: RigidBody.fmu (body) has no variable 'zz'" in done.stderr
+    )
+    bad.write_text(
+        'description = "x"\nstop_time = 1.0\nstep = 0.001\n\n[[checks]]\nkind = "final"\n'
+        'variable = "body.z"\n'
+    )
+    done = quadcosim("run", str(bad))
+    assert done.returncode == 2 and f"{bad}, line 5: check final needs target" in done.stderr
+
+
+def test_a_broken_wiring_exits_2_with_one_line_per_problem(tmp_path):
+    controller = Path("fmus/build/Controller.fmu").resolve()
+    done = quadcosim("run", "hover", "--replace", f"body={controller}", "--out", str(tmp_path))
+    assert done.returncode == 2
+    errors = done.stderr.splitlines()
+    assert (
+        "quadcosim: error: connection propulsion.w1 -> body.w1: Controller.fmu (body) has no variable 'w1'"
+        in errors
+    )
+    assert len(errors) >= 4 and all(line.startswith("quadcosim: error: connection ") for line in errors)
+
+
+def test_trim_shows_speeds_in_rad_s_and_rpm_voltages_and_models_next_to_table_4(capsys):
+    assert main(["trim"]) == 0
+    out = capsys.readouterr().out
+    assert "8 hover" in out and "201.852    1927.5   5.8843      6           1920" in out
+    assert "Table 4 speeds [rpm]: 1895, 1900, 1905, 1910, 1915, 1920, 2090" in out
+
+
+def test_info_lists_variables_with_units_and_feedthrough(capsys):
+    assert main(["info", "fmus/build/RigidBody.fmu"]) == 0
+    out = capsys.readouterr().out
+    assert "RigidBody" in out and "canGetAndSetFMUstate: true" in out
+    line = next(line for line in out.splitlines() if line.split()[:1] == ["vz"])
+    assert line.split()[1:5] == ["Real", "output", "continuous", "m/s"]
+
+
+def test_a_scenario_on_the_exported_ssp_gives_the_same_result_as_the_built_in_system(tmp_path):
+    ssp = tmp_path / "quadrotor.ssp"
+    assert main(["export-ssp", str(ssp)]) == 0
+    for label, extra in (("built-in", []), ("ssp", ["--system", str(ssp)])):
+        main(["run", "hover-recovery", "--stop", "0.5", "--no-plot", "--out", str(tmp_path / label), *extra])
+    a = load_csv(tmp_path / "built-in" / "hover-recovery.csv")
+    b = load_csv(tmp_path / "ssp" / "hover-recovery.csv")
+    assert list(a) == list(b) and all(np.array_equal(a[k], b[k]) for k in a)
+    settings = json.loads((tmp_path / "ssp" / "hover-recovery.json").read_text())["settings"]
+    assert settings["system"]["source"] == str(ssp)
+
+
+def test_export_ssp_stores_set_values_which_then_apply(tmp_path):
+    ssp = tmp_path / "high.ssp"
+    assert main(["export-ssp", str(ssp), "--set", "body.z0=5", "--ssv"]) == 0
+    main(["run", "hover", "--stop", "0.1", "--no-plot", "--out", str(tmp_path), "--system", str(ssp)])
+    z = load_csv(tmp_path / "hover.csv")["body.z"]
+    assert z[0] == 5.0 and np.all(np.abs(z - 5.0) < 1e-6)
+
+
+def test_replace_with_another_build_and_the_native_propulsion_gives_the_same_run(tmp_path):
+    from fmus.build import build
+    from fmus.native.build import build_native
+
+    other = build(tmp_path / "again")
+    native = build_native(tmp_path / "native")
+    runs = {
+        "default": [],
+        "rebuilt": [f"--replace=body={other['RigidBody']}", f"--replace=controller={other['Controller']}"],
+        "native": [f"--replace=propulsion={native}"],
+    }
+    for label, extra in runs.items():
+        main(["run", "hover-recovery", "--stop", "0.5", "--no-plot", "--out", str(tmp_path / label), *extra])
+    reference = load_csv(tmp_path / "default" / "hover-recovery.csv")
+    for label in ("rebuilt", "native"):
+        columns = load_csv(tmp_path / label / "hover-recovery.csv")
+        assert max(np.max(np.abs(columns[k] - reference[k])) for k in reference) <= 1e-12, label
+        replaced = json.loads((tmp_path / label / "hover-recovery.json").read_text())["settings"][
+            "replaced_fmus"
+        ]
+        assert set(replaced) == ({"body", "controller"} if label == "rebuilt" else {"propulsion"})
+
+
+def test_build_writes_the_three_fmus(tmp_path, capsys):
+    assert main(["build", "--out", str(tmp_path)]) == 0
+    assert sorted(p.name for p in tmp_path.glob("*.fmu")) == [
+        "Controller.fmu",
+        "Propulsion.fmu",
+        "RigidBody.fmu",
+    ]
+    assert main(["build", "--out", str(tmp_path / "n"), "--native"]) == 0
+    assert (tmp_path / "n" / "PropulsionNative.fmu").is_file()
