@@ -180,10 +180,17 @@ def solve_reference(
     atol: float = 1e-12,
     method: str = "DOP853",
     base: Parameters | None = None,
+    variant=None,
 ) -> dict[str, np.ndarray]:
-    """OUTPUTS at `times` [s] (increasing, from the start time), as columns named like the CSV's."""
+    """OUTPUTS at `times` [s] (increasing, from the start time), as columns named like the CSV's.
+
+    `variant`, when given, is called with the configured Setup before solving and may change its
+    model (verification.paper_letter restores the paper's printed equations this way).
+    """
     times = np.asarray(times, dtype=float)
     setup = configure(settings, base)
+    if variant is not None:
+        variant(setup)
     rows = np.empty((len(times), len(OUTPUTS)))
     y = np.array(setup.y0)
     t = times[0]

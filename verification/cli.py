@@ -1,0 +1,70 @@
+"""The `quadcosim verify` and `quadcosim report` subcommands.
+
+`orchestrator/cli.py` adds them with `add_verify_parser(sub)` and `add_report_parser(sub)` and
+runs `cmd_verify(args)` or `cmd_report(args)`, which return the exit status: 0, or 1 when a
+co-simulation failed (one line on stderr). User mistakes raise UserError, as everywhere.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+
+def _positive(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not value > 0:
+        raise argparse.ArgumentTypeError(f"{text!r} must be > 0")
+    return value
+
+
+def cmd_verify(args) -> int:
+    from orchestrator.errors import RunError
+
+    from .verify import tables, verify, write
+
+    try:
+        result = verify(args.scenario, stop=args.stop)
+    except RunError as error:
+        print(f"quadcosim: verify failed: {error}", file=sys.stderr)
+        return 1
+    print(tables(result))
+    json_path, png = write(result, Path(args.out))
+    print(f"\nresults: {json_path}, {png}")
+    return 0
+
+
+def cmd_report(args) -> int:
+    from .report import write_report
+
+    markdown = write_report(Path(args.out), log=lambda line: print(line, file=sys.stderr))
+    print(f"wrote {markdown} and its figures in {args.out}")
+    return 0
+
+
+def add_verify_parser(subparsers) -> argparse.ArgumentParser:
+    """`verify NAME [--out DIR] [--stop T]`."""
+    p = subparsers.add_parser(
+        "verify", help="a scenario co-simulated against the monolithic reference, with its convergence"
+    )
+    p.add_argument("scenario", metavar="NAME-or-FILE")
+    p.add_argument(
+        "--out", default="results", help="folder for NAME-verify.json and NAME-verify.png (default results)"
+    )
+    p.add_argument("--stop", type=_positive, help="stop time [s] (default: the scenario's)")
+    return p
+
+
+def add_report_parser(subparsers) -> argparse.ArgumentParser:
+    """`report [--out DIR]`: DIR.md and the figures in DIR/."""
+    p = subparsers.add_parser("report", help="regenerate the reproduction report and its figures")
+    p.add_argument(
+        "--out",
+        default="docs/reproduction",
+        help="folder of the figures; the report is DIR.md beside it (default docs/reproduction)",
+    )
+    return p
