@@ -127,8 +127,11 @@ def build_parser() -> argparse.ArgumentParser:
     export_fmu = sub.add_parser("export-fmu", help="write the closed loop as one co-simulation FMU")
     export_fmu.add_argument("file", metavar="FILE.fmu")
     from sweep.cli import add_sweep_parser
+    from verification.cli import add_report_parser, add_verify_parser
 
     add_sweep_parser(sub)
+    add_verify_parser(sub)
+    add_report_parser(sub)
     return parser
 
 
@@ -286,6 +289,18 @@ def cmd_sweep(args) -> int:
     return sweep(args)
 
 
+def cmd_verify(args) -> int:
+    from verification.cli import cmd_verify as verify
+
+    return verify(args)
+
+
+def cmd_report(args) -> int:
+    from verification.cli import cmd_report as report
+
+    return report(args)
+
+
 COMMANDS = {
     "scenarios": cmd_scenarios,
     "run": cmd_run,
@@ -297,6 +312,8 @@ COMMANDS = {
     "env": cmd_env,
     "export-fmu": cmd_export_fmu,
     "sweep": cmd_sweep,
+    "verify": cmd_verify,
+    "report": cmd_report,
 }
 
 
