@@ -37,12 +37,16 @@ def run_no_fmi(out_dir) -> dict:
     values = start_values(p)
     body_v, prop_v, ctrl_v = values["body"], values["propulsion"], values["controller"]
     _unsupported("body", set(body_v) - set(BODY_FIELDS) - set(STATE) - set(BODY_OPTIONS))
-    _unsupported("propulsion", set(prop_v) - {f"w{i}_0" for i in range(1, 5)} - {"V_max"})
+    table_names = {f"phase{p}_model{i}": (p, i) for p in range(1, 9) for i in range(1, 5)}
+    _unsupported("propulsion", set(prop_v) - {f"w{i}_0" for i in range(1, 5)} - {"V_max"} - set(table_names))
     _unsupported("controller", set(ctrl_v) - CONTROLLER_FIELDS - set(REFERENCES))
     params = load_parameters()
     params = params.replace(**{k: v for k, v in body_v.items() if k in BODY_FIELDS})
     body = RigidBody(params, **{k: v for k, v in body_v.items() if k in BODY_OPTIONS})
-    motors = Propulsion(params, phase_map(params))
+    table = [list(row) for row in phase_map(params)]
+    for name, (phase, rotor) in table_names.items():
+        table[phase - 1][rotor - 1] = prop_v.get(name, table[phase - 1][rotor - 1])
+    motors = Propulsion(params, tuple(map(tuple, table)))
     V_max = prop_v.get("V_max", params.V_max)
     law = Controller.from_parameters(params, **{k: v for k, v in ctrl_v.items() if k in CONTROLLER_FIELDS})
     refs = tuple(ctrl_v.get(name, 0.0) for name in REFERENCES)
