@@ -111,7 +111,7 @@ class Check:
             worst = float(np.min(sign * np.diff(x))) if len(x) > 1 else 0.0
             ok = sign * value > 0 and worst >= -L["tolerance"]
             relation = ">" if sign > 0 else "<"
-            expect = f"change {relation} 0, monotone to {L['tolerance']:.3g} (worst step {worst:.3g})"
+            expect = f"change {relation} 0, monotone to {L['tolerance']:.3g} (least progress {worst:.3g})"
         else:  # settling
             value = settling_time(t, x, L["band"])
             ok, expect = value <= L["below"], f"<= {L['below']:.3g} s"

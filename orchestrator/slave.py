@@ -272,25 +272,22 @@ class Slave:
     def output_batch(self, type_: str) -> Batch | None:
         return next((b for b in self.outputs if b.type == type_), None)
 
-    def set_inputs(self) -> None:
-        """One batched fmi2Set* per type over the configured inputs' current buffer values."""
+    def _batched(self, calls: tuple) -> None:
         c = self._component
-        for fn, vr, n, values, name in self._set_calls:
+        for fn, vr, n, values, name in calls:
             t0 = perf_counter_ns()
             status = fn(c, vr, n, values)
             self.time_ns += perf_counter_ns() - t0
             if status > 1:
                 self._fail(name, status)
 
+    def set_inputs(self) -> None:
+        """One batched fmi2Set* per type over the configured inputs' current buffer values."""
+        self._batched(self._set_calls)
+
     def get_outputs(self) -> None:
         """One batched fmi2Get* per type into the output buffers."""
-        c = self._component
-        for fn, vr, n, values, name in self._get_calls:
-            t0 = perf_counter_ns()
-            status = fn(c, vr, n, values)
-            self.time_ns += perf_counter_ns() - t0
-            if status > 1:
-                self._fail(name, status)
+        self._batched(self._get_calls)
 
     def do_step(self, t: float, h: float) -> None:
         """fmi2DoStep from t over h seconds; `time` becomes t + h when it succeeds."""
