@@ -194,11 +194,13 @@ class Execution:
         try:
             while True:
                 if manager.due(t):
-                    manager.apply(t)
+                    try:
+                        manager.apply(t)
+                    except RunError:  # the point is still the last good step's: keep it
+                        _record(observers, outcome, t)
+                        raise
                     algorithm.communicate()
-                for observer in observers:
-                    observer.observe(t)
-                outcome.end_time = t
+                _record(observers, outcome, t)
                 if t >= end:
                     break
                 if sigint.requested:
@@ -209,3 +211,10 @@ class Execution:
             outcome.steps = algorithm.steps
             outcome.rejected_steps = algorithm.rejected_steps
             outcome.time_per_fmu_s = {name: s.time_ns * 1e-9 for name, s in self.slaves.items()}
+
+
+def _record(observers: tuple[Observer, ...], outcome: Outcome, t: float) -> None:
+    """Let the observers see communication point t, the last one reached."""
+    for observer in observers:
+        observer.observe(t)
+    outcome.end_time = t
