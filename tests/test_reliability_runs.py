@@ -1,0 +1,309 @@
+"""Fault table, rows "a failing FMU mid-run", "interruption", "long runs and repetition"
+(docs/reliability.md).
+
+Sizes: CI runs bounded ones; `QUADCOSIM_FULL=1 pytest tests/test_reliability_runs.py` runs the
+issue's: 1,000,000 steps and 1,000 instantiate/free cycles of each FMU.
+"""
+
+from __future__ import annotations
+
+import gc
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from orchestrator_support import build_lag
+
+from fmus.build import ensure_built
+from fmus.native.build import build_native
+from orchestrator.algorithm import FixedStep
+from orchestrator.execution import Execution, Instances
+from orchestrator.fmu import read_fmu
+from orchestrator.observer import Observer, Recorder
+from orchestrator.run import RunOptions, execute, prepare
+from orchestrator.scenario import load_scenario
+from orchestrator.ssp import write_ssp
+from orchestrator.system import Connection, Endpoint, check_system, default_system
+
+FULL = os.environ.get("QUADCOSIM_FULL") == "1"
+LONG_STEPS = 1_000_000 if FULL else 30_000
+CYCLES = 1_000 if FULL else 150
+#: What pythonfmu 0.7.0 itself keeps per fmi2Instantiate: it re-executes the slave script and
+#: the previous class, its functions and their code stay alive (13-19 KiB for these FMUs).
+PYTHONFMU_KIB_PER_INSTANTIATE = 32
+
+
+def rss_kib() -> int:
+    with open("/proc/self/status") as status:
+        return next(int(line.split()[1]) for line in status if line.startswith("VmRSS:"))
+
+
+def live_slave_objects() -> int:
+    """Python objects of the quadcosim pythonfmu slaves alive in this process (instances)."""
+    gc.collect()
+    return sum(
+        1
+        for o in gc.get_objects()
+        if type(o).__name__ in FMUS and str(type(o).__module__).startswith("quadcosim_")
+    )
+
+
+FMUS = ("Propulsion", "RigidBody", "Controller")
+
+
+@pytest.fixture(scope="module")
+def fmus(tmp_path_factory):
+    built = dict(ensure_built())
+    built["PropulsionNative"] = build_native(tmp_path_factory.mktemp("native"))
+    return built
+
+
+@pytest.fixture(scope="module")
+def faulty(tmp_path_factory):
+    """The quadrotor plus `fault`, a lag FMU on body.phi that fails when told (fail_at, discard_at)."""
+    system = default_system()
+    system.instances["fault"] = build_lag(tmp_path_factory.mktemp("lag"))
+    system.connections.append(Connection(Endpoint("body", "phi"), Endpoint("fault", "u")))
+    return check_system(system)
+
+
+class Counted(Instances):
+    """New instances per run, as by default, remembering which were handed out and given back."""
+
+    def __init__(self):
+        self.acquired, self.released = [], []
+
+    def acquire(self, name, info, start, stop):
+        self.acquired.append(super().acquire(name, info, start, stop))
+        return self.acquired[-1]
+
+    def release(self, slave):
+        super().release(slave)
+        self.released.append(slave)
+
+
+HOVER_WITH_EVENT = """description = "hover, then an impossible supply voltage at 1 s"
+stop_time = 2.0
+step = 0.001
+trim = "hover"
+[[events]]
+time = 1.0
+set = { "propulsion.V_max" = -1.0 }
+"""
+
+
+def failing_case(case: str, fmus, faulty, tmp_path):
+    """(prepared run, the start of its error) of an FMU that fails at t = 1 s in the way `case` says."""
+    options = RunOptions(out_dir=tmp_path / "out", plot=False)
+    if case == "error":  # the native FMU refuses the event's value: fmi2Error from fmi2SetReal
+        path = tmp_path / "hover-event.toml"
+        path.write_text(HOVER_WITH_EVENT)
+        system = default_system().replace("propulsion", fmus["PropulsionNative"])
+        expected = "propulsion: fmi2SetReal at t = 1 s returned fmi2Error: fmi2SetReal: V_max = -1"
+        return prepare(load_scenario(path), options, check_system(system)), expected
+    options.stop = 2.0
+    options.overrides = {f"fault.{case}_at": 1.0}
+    status = {"fail": "fmi2Fatal", "discard": "fmi2Discard"}[case]
+    expected = f"fault: fmi2DoStep at t = 1 s returned {status}: lag: "
+    return prepare(load_scenario("hover"), options, faulty), expected
+
+
+@pytest.mark.parametrize("case", ["fail", "discard", "error"])
+def test_a_failing_fmu_keeps_the_results_up_to_the_last_good_step(fmus, faulty, case, tmp_path):
+    prepared, expected = failing_case(case, fmus, faulty, tmp_path)
+    before = live_slave_objects()
+    instances = Counted()
+    report = execute(prepared, instances)
+    outcome = report.outcome
+    assert not outcome.complete and outcome.error.startswith(expected), outcome.error
+    # the CSV: every communication point up to t = 1 s, the last one the failing step started from
+    t = report.columns["time"]
+    assert len(t) == 1001 and t[-1] == pytest.approx(1.0, abs=1e-12)
+    assert np.allclose(np.diff(t), 1e-3)
+    assert all(np.isfinite(column).all() for column in report.columns.values())
+    figures = json.loads(report.json.read_text())["figures"]
+    assert figures["complete"] is False and figures["error"] == outcome.error
+    assert figures["end_time_s"] == pytest.approx(1.0) and figures["steps"] == 1000
+    # every instance handed back and unloaded, and the pythonfmu slaves' objects gone
+    assert sorted(map(id, instances.released)) == sorted(map(id, instances.acquired))
+    assert all(slave._fmu is None for slave in instances.acquired)
+    assert live_slave_objects() == before
+
+
+def quadcosim(args: list[str], tmp_path: Path, **popen) -> subprocess.Popen:
+    """`quadcosim ARGS` in a new process group, with its own TMPDIR and extraction cache."""
+    (tmp_path / "tmp").mkdir(exist_ok=True)
+    env = {**os.environ, "TMPDIR": str(tmp_path / "tmp"), "QUADCOSIM_CACHE": str(tmp_path / "cache")}
+    return subprocess.Popen(
+        [sys.executable, "-m", "orchestrator.cli", *args],
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        start_new_session=True,  # Ctrl-C goes to a terminal's process group: so does our SIGINT
+        **popen,
+    )
+
+
+def no_leftovers(tmp_path: Path) -> None:
+    assert not list((tmp_path / "tmp").iterdir()), "temporary files were left behind"
+    assert not list((tmp_path / "cache").glob("*/.unpack-*")), "a staging folder was left behind"
+
+
+def test_a_failing_fmu_fails_the_command_with_partial_results_and_no_leftovers(faulty, tmp_path):
+    ssp = write_ssp(faulty, tmp_path / "faulty.ssp")
+    run = quadcosim(
+        ["run", "hover", "--system", str(ssp), "--set", "fault.fail_at=1", "--stop", "2"]
+        + ["--out", str(tmp_path / "out")],
+        tmp_path,
+    )
+    out, err = run.communicate(timeout=300)
+    assert run.returncode == 1, err
+    assert "Traceback" not in err
+    failed = [line for line in out.splitlines() if "FAILED" in line]
+    assert len(failed) == 1 and "fault: fmi2DoStep at t = 1 s returned fmi2Fatal" in failed[0], out
+    rows = (tmp_path / "out" / "hover.csv").read_text().splitlines()
+    assert len(rows) == 1 + 1001 and rows[-1].startswith("1,")
+    figures = json.loads((tmp_path / "out" / "hover.json").read_text())["figures"]
+    assert figures["complete"] is False and "fmi2Fatal" in figures["error"]
+    assert (tmp_path / "out" / "hover.png").stat().st_size > 0  # the figure of the partial run
+    no_leftovers(tmp_path)
+
+
+def interrupt_when_running(run: subprocess.Popen, started: Path, timeout: float = 120.0) -> None:
+    """SIGINT to the run's process group a second after `started` appears (the loop has begun)."""
+    deadline = time.monotonic() + timeout
+    while not started.exists():
+        assert run.poll() is None, run.communicate()
+        assert time.monotonic() < deadline, "the run did not start"
+        time.sleep(0.05)
+    time.sleep(1.0)
+    os.killpg(run.pid, signal.SIGINT)
+
+
+def test_ctrl_c_during_a_run_keeps_the_partial_results_and_says_so(tmp_path):
+    out_dir = tmp_path / "out"
+    run = quadcosim(["run", "hover", "--stop", "3600", "--no-plot", "--out", str(out_dir)], tmp_path)
+    interrupt_when_running(run, out_dir / "hover.csv")
+    out, err = run.communicate(timeout=120)
+    assert run.returncode == 130, (out, err)
+    assert "Traceback" not in err
+    said = [line for line in err.splitlines() if "interrupted" in line]
+    assert len(said) == 1 and "partial results kept" in said[0] and "hover.csv" in said[0], err
+    figures = json.loads((out_dir / "hover.json").read_text())["figures"]
+    assert figures["complete"] is False and "interrupted" in figures["error"]
+    rows = np.loadtxt(out_dir / "hover.csv", delimiter=",", skiprows=1, ndmin=2)
+    assert len(rows) > 100 and rows[-1, 0] == pytest.approx(figures["end_time_s"])
+    assert np.allclose(np.diff(rows[:, 0]), 1e-3)  # every point up to the interruption
+    assert len(rows) == figures["steps"] + 1
+    no_leftovers(tmp_path)
+
+
+# ----------------------------------------------------------------------- long runs
+class Memory(Observer):
+    """RSS [KiB] every `every` communication points."""
+
+    def __init__(self, every: int):
+        self.every, self.n, self.samples = every, 0, []
+
+    def observe(self, t: float) -> None:
+        self.n += 1
+        if self.n % self.every == 0:
+            self.samples.append(rss_kib())
+
+
+def test_a_long_run_has_flat_memory(tmp_path):
+    """LONG_STEPS steps of the quadrotor, every output recorded; RSS after the first fifth is flat."""
+    checked = check_system(default_system())
+    step = 1e-3
+    memory = Memory(LONG_STEPS // 10)
+    recorder = Recorder(tmp_path / "long.csv")
+    execution = Execution(checked, FixedStep(), 0.0, LONG_STEPS * step, step, observers=[recorder, memory])
+    outcome = execution.run()
+    assert outcome.complete and outcome.steps == LONG_STEPS, outcome.error
+    with open(tmp_path / "long.csv") as f:
+        assert sum(1 for _ in f) == 1 + LONG_STEPS + 1
+    grown = memory.samples[-1] - memory.samples[1]
+    # 2 MiB over 0.8 LONG_STEPS: a leak of ~90 bytes per step in CI, ~3 in the full run, shows
+    assert grown < 2048, f"RSS grew by {grown} KiB over {0.8 * LONG_STEPS:.0f} steps: {memory.samples}"
+
+
+# ------------------------------------------------------------ instantiate/free cycles
+def cycles(info, n: int) -> None:
+    """n times: instantiate, initialize, step, free, the way every run does."""
+    instances = Instances()
+    for _ in range(n):
+        slave = instances.acquire("cycled", info, 0.0, 1.0)
+        slave.configure([v for v in info.inputs if v.type == "Real"], info.outputs)
+        slave.enter_initialization_mode()
+        slave.exit_initialization_mode()
+        slave.set_inputs()
+        slave.do_step(0.0, 1e-3)
+        slave.get_outputs()
+        instances.release(slave)
+
+
+@pytest.mark.parametrize("model", [*FMUS, "PropulsionNative"])
+def test_instantiate_free_cycles_leave_nothing_behind(fmus, model, tmp_path, monkeypatch):
+    """CYCLES cycles: no temporary files, one extraction, no instance left, bounded memory."""
+    import tempfile
+
+    monkeypatch.setenv("QUADCOSIM_CACHE", str(tmp_path / "cache"))
+    monkeypatch.setattr(tempfile, "tempdir", str(tmp_path / "tmp"))
+    (tmp_path / "tmp").mkdir()
+    info = read_fmu(fmus[model])
+    cycles(info, 20)  # warm up: allocator pools, the extraction, ctypes prototypes
+    before, objects = rss_kib(), live_slave_objects()
+    cycles(info, CYCLES)
+    grown = rss_kib() - before
+    assert live_slave_objects() == objects == 0
+    assert not list((tmp_path / "tmp").iterdir())
+    assert [p.name for p in (tmp_path / "cache" / "fmus").iterdir()] == [info.sha256]
+    bound = 1024 if model == "PropulsionNative" else PYTHONFMU_KIB_PER_INSTANTIATE * CYCLES
+    assert grown < bound, f"RSS grew by {grown} KiB over {CYCLES} cycles"
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="pythonfmu 0.7.0 re-executes the slave script at every fmi2Instantiate and keeps the old "
+    "class alive (13-19 KiB per instance); remove this mark when it no longer does",
+)
+@pytest.mark.parametrize("model", FMUS)
+def test_instantiate_free_cycles_of_a_pythonfmu_fmu_have_flat_memory(fmus, model):
+    info = read_fmu(fmus[model])
+    cycles(info, 20)
+    before = rss_kib()
+    cycles(info, CYCLES)
+    grown = rss_kib() - before
+    assert grown < 1024, f"RSS grew by {grown} KiB over {CYCLES} cycles"
+
+
+@pytest.mark.parametrize("model", FMUS)
+def test_reset_cycles_of_a_pythonfmu_fmu_have_flat_memory(fmus, model):
+    """What a sweep does between runs (sweep/worker.py): fmi2Reset, not a new instance."""
+    info = read_fmu(fmus[model])
+    slave = Instances().acquire("reset", info, 0.0, 1.0)
+    slave.configure([v for v in info.inputs if v.type == "Real"], info.outputs)
+
+    def cycle(n):
+        for _ in range(n):
+            assert slave.reset(0.0, 1.0)
+            slave.enter_initialization_mode()
+            slave.exit_initialization_mode()
+            slave.set_inputs()
+            slave.do_step(0.0, 1e-3)
+            slave.get_outputs()
+            slave.terminate()
+
+    cycle(500)  # warm up: the allocator's pools settle after a few hundred cycles
+    before = rss_kib()
+    cycle(max(CYCLES, 500))
+    grown = rss_kib() - before
+    slave.free()
+    assert grown < 1024, f"RSS grew by {grown} KiB over {max(CYCLES, 500)} resets"
