@@ -253,7 +253,10 @@ def cmd_export_ssp(args) -> int:
     checked = check_system(system)
     for end, value in check_values(dict(_pair(t, "--set") for t in args.set), checked.infos, "--set").items():
         system.parameters.setdefault(end.instance, {})[end.variable] = value
-    path = write_ssp(check_system(system), args.file, ssv_files=args.ssv)
+    try:
+        path = write_ssp(check_system(system), args.file, ssv_files=args.ssv)
+    except OSError as error:
+        raise UserError(f"export-ssp: cannot write {args.file} ({error.strerror or error})") from None
     print(f"wrote {path}: {', '.join(system.instances)}, {len(system.connections)} connections")
     return 0
 

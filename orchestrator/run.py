@@ -8,6 +8,7 @@ also when the run fails half-way (then marked incomplete).
 
 from __future__ import annotations
 
+import os
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -73,6 +74,13 @@ def prepare(scenario: Scenario, options: RunOptions, checked: CheckedSystem | No
     if not step > 0 or not stop > 0:
         raise UserError(f"--step and --stop must be > 0 (step {step:g} s, stop {stop:g} s)")
     master = options.master or scenario.master
+    out = Path(options.out_dir)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as error:
+        raise UserError(f"--out {out}: cannot create the folder ({error.strerror or error})") from None
+    if not os.access(out, os.W_OK):
+        raise UserError(f"--out {out}: the folder is not writable")
     start_values = {}
     for instance, values in checked.system.parameters.items():
         start_values.update(check_values({f"{instance}.{k}": v for k, v in values.items()}, infos, "system"))

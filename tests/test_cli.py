@@ -227,3 +227,13 @@ def test_build_writes_the_three_fmus(tmp_path, capsys):
     ]
     assert main(["build", "--out", str(tmp_path / "n"), "--native"]) == 0
     assert (tmp_path / "n" / "PropulsionNative.fmu").is_file()
+
+
+def test_an_unwritable_output_place_is_a_user_mistake():
+    for args, message in (
+        (["run", "hover", "--out", "/proc/quadcosim"], "--out /proc/quadcosim: cannot create the folder"),
+        (["export-ssp", "/proc/quadcosim/q.ssp"], "export-ssp: cannot write /proc/quadcosim/q.ssp"),
+    ):
+        done = quadcosim(*args)
+        errors = [line for line in done.stderr.splitlines() if not line.startswith("warning:")]
+        assert done.returncode == 2 and len(errors) == 1 and message in errors[0], done.stderr
