@@ -200,7 +200,6 @@ class Adaptive(Algorithm):
             used = sorted({i for src, i in links if real is not None and src is real.values})
             if used:
                 self.watch.append((np.ctypeslib.as_array(real.values), np.array(used)))
-        self.h_used: list[float] = []
 
     def _save(self):
         for k, node in enumerate(self.nodes):
@@ -230,7 +229,8 @@ class Adaptive(Algorithm):
     def do_step(self, t: float, limit: float) -> float:
         while True:
             H = min(self.h, limit - t)
-            if limit - (t + H) < 1e-3 * H:  # do not leave a sliver before the limit
+            landing = limit - (t + H) < 1e-3 * H  # do not leave a sliver before the limit
+            if landing:
                 H = limit - t
             self._save()
             self._gauss_seidel(t, H)
@@ -247,8 +247,7 @@ class Adaptive(Algorithm):
             if error <= 1.0:
                 self.h = min(self.max_step, H * min(2.0, factor))
                 self.steps += 1
-                self.h_used.append(H)
-                return t + H
+                return limit if landing else t + H
             if H <= self.min_step:
                 raise RunError(
                     f"adaptive master: error estimate {error:.3g} x tolerance at t = {t:.9g} s with the "
