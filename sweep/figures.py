@@ -56,9 +56,9 @@ def heat_map(rows: list[dict], x: str, y: str, metric: str, path: Path, title: s
         value = _value(row, metric)
         if math.isfinite(value):
             z[i, j] = value
-            labels[i, j] = (f"{value:.3g}", "w")
+            labels[i, j] = f"{value:.3g}"
         else:
-            labels[i, j] = ("failed" if not row["complete"] else "inf" if value == math.inf else "n/a", "k")
+            labels[i, j] = "failed" if not row["complete"] else "inf" if value == math.inf else "n/a"
     fig, ax = plt.subplots(figsize=(1.2 + 0.75 * max(len(xs), 4), 1.2 + 0.6 * max(len(ys), 4)))
     cmap = plt.get_cmap("viridis").with_extremes(bad="0.85")
     image = ax.imshow(np.ma.masked_invalid(z), origin="lower", aspect="auto", cmap=cmap)
@@ -66,8 +66,10 @@ def heat_map(rows: list[dict], x: str, y: str, metric: str, path: Path, title: s
     ax.set_xticks(range(len(xs)), [f"{v:.4g}" if isinstance(v, float) else str(v) for v in xs], rotation=45)
     ax.set_yticks(range(len(ys)), [f"{v:.4g}" if isinstance(v, float) else str(v) for v in ys])
     if z.size <= ANNOTATE_CELLS:
-        for (i, j), (text, color) in labels.items():
-            ax.text(j, i, text, ha="center", va="center", fontsize="x-small", color=color)
+        for (i, j), text in labels.items():
+            r, g, b, _ = cmap(image.norm(z[i, j])) if math.isfinite(z[i, j]) else cmap.get_bad()
+            dark = 0.299 * r + 0.587 * g + 0.114 * b < 0.5
+            ax.text(j, i, text, ha="center", va="center", fontsize="x-small", color="w" if dark else "k")
     ax.set_xlabel(x)
     ax.set_ylabel(y)
     ax.set_title(f"{title}: {metric}")
