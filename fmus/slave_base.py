@@ -293,7 +293,7 @@ class SlaveBase(Fmi2Slave):
     # value references every step, so each list is resolved once into one attrgetter (get) or
     # the names of plain inputs (set). Values and messages are those of pythonfmu's path.
     def _batch(self, kind: type, vrs: list[int]) -> tuple:
-        """(attrgetter of the variables, any output among them, names if all are unchecked inputs)."""
+        """(attrgetter of the variables, any output among them, (names, checks) if all are inputs)."""
         key = (kind, tuple(vrs))
         batch = self._batches.get(key)
         if batch is None:
@@ -302,11 +302,13 @@ class SlaveBase(Fmi2Slave):
                 return None  # pythonfmu's path: nothing to do, or its TypeError
             names = [v.name for v in variables]
             specs = [self.specs[name] for name in names]
-            inputs = all(spec.causality == "input" and spec.check is None for spec in specs)
+            inputs = all(spec.causality == "input" for spec in specs)
+            checked = any(spec.check is not None for spec in specs)
+            checks = tuple(spec.check for spec in specs) if checked else ()  # () when none is checked
             batch = (
                 _values_of(names),
                 any(spec.causality == "output" for spec in specs),
-                tuple(names) if inputs else None,
+                (tuple(names), checks) if inputs else None,
             )
             if len(self._batches) > 256:  # a host that asks for ever new lists
                 self._batches.clear()
@@ -323,10 +325,13 @@ class SlaveBase(Fmi2Slave):
         return list(map(convert, values(self)))
 
     def _set_inputs(self, kind: type, vrs: list[int], values: list) -> bool:
-        """Set unchecked inputs in one go; False when pythonfmu's path must (a bad or checked value)."""
+        """Set inputs in one go; False when pythonfmu's path must (not all inputs, or a bad value)."""
         batch = self._batch(kind, vrs)
-        names = None if batch is None else batch[2]
-        if names is None or (kind is Real and not all(map(math.isfinite, values))):
+        inputs = None if batch is None else batch[2]
+        if inputs is None or (kind is Real and not all(map(math.isfinite, values))):
+            return False
+        names, checks = inputs
+        if checks and any(check is not None and check(v) is not None for check, v in zip(checks, values)):
             return False
         self.__dict__.update(zip(names, values))
         if self.errors:
