@@ -18,7 +18,8 @@ from Python for less.
 from __future__ import annotations
 
 import ctypes
-from time import perf_counter
+from statistics import median
+from time import perf_counter, perf_counter_ns, process_time
 
 from fmpy import calloc, free
 from fmpy.fmi2 import (
@@ -83,67 +84,118 @@ class Instance:
         self.fmu.freeInstance()
 
 
+class Floor:
+    """The three instances, initialised as by the master, with the arrays of the twelve calls."""
+
+    def __init__(self, out_dir):
+        p = prepared(out_dir)
+        values = start_values(p)
+        self.instances = {name: Instance(name, info, values[name]) for name, info in p.checked.infos.items()}
+        ctrl, prop, body = (self.instances[name] for name in ("controller", "propulsion", "body"))
+        for i in self.instances.values():
+            i.fmu.enterInitializationMode()
+        for i in self.instances.values():
+            i.fmu.exitInitializationMode()
+        self.body_names = ATTITUDE + tuple(v.name for v in body.info.outputs if v.name not in ATTITUDE)
+        n_b = len(self.body_names)
+        self.b_out = b_out = (fmi2Real * n_b)()
+        c_out, c_phase = (fmi2Real * 8)(), (fmi2Integer * 1)()
+        p_w, p_m = (fmi2Real * 4)(), (fmi2Integer * 4)()
+        V, U = tuple(f"V{i}" for i in ROTORS), tuple(f"U{i}" for i in ROTORS)
+        w, models = tuple(f"w{i}" for i in ROTORS), tuple(f"model{i}" for i in ROTORS)
+        cc, pc, bc = ctrl.c, prop.c, body.c
+        C, P, B = ctrl.dll, prop.dll, body.dll
+        #: (instance, FMI function, function, arguments; None where doStep takes the time)
+        self.calls = (
+            ("controller", "fmi2DoStep", C.fmi2DoStep, (cc, None, STEP, 1)),
+            ("propulsion", "fmi2SetReal", P.fmi2SetReal, (pc, prop.refs(V), 4, c_out)),
+            ("propulsion", "fmi2SetInteger", P.fmi2SetInteger, (pc, prop.refs(("phase",)), 1, c_phase)),
+            ("propulsion", "fmi2DoStep", P.fmi2DoStep, (pc, None, STEP, 1)),
+            ("propulsion", "fmi2GetReal", P.fmi2GetReal, (pc, prop.refs(w), 4, p_w)),
+            ("propulsion", "fmi2GetInteger", P.fmi2GetInteger, (pc, prop.refs(models), 4, p_m)),
+            ("body", "fmi2SetReal", B.fmi2SetReal, (bc, body.refs(w), 4, p_w)),
+            ("body", "fmi2DoStep", B.fmi2DoStep, (bc, None, STEP, 1)),
+            ("body", "fmi2GetReal", B.fmi2GetReal, (bc, body.refs(self.body_names), n_b, b_out)),
+            ("controller", "fmi2SetReal", C.fmi2SetReal, (cc, ctrl.refs(ATTITUDE), 6, b_out)),
+            ("controller", "fmi2GetReal", C.fmi2GetReal, (cc, ctrl.refs(V + U), 8, c_out)),
+            ("controller", "fmi2GetInteger", C.fmi2GetInteger, (cc, ctrl.refs(("phase",)), 1, c_phase)),
+        )
+        # a consistent start, as the master's initialize(): every output, then the controller's
+        for _, _, fn, args in (self.calls[8], self.calls[4], self.calls[5], *self.calls[9:]):
+            fn(*args)
+
+    def run(self) -> dict:
+        """The 10 s: {'loop_s', 'cpu_s': the loop's wall and CPU time, 'final': the body's outputs}."""
+        (
+            (_, _, c_step, (cc, _, h, _)),
+            (_, _, p_set, (pc, p_in_vr, _, c_out)),
+            (_, _, p_seti, (_, p_phase_vr, _, c_phase)),
+            (_, _, p_step, _),
+            (_, _, p_get, (_, p_w_vr, _, p_w)),
+            (_, _, p_geti, (_, p_m_vr, _, p_m)),
+            (_, _, b_set, (bc, b_in_vr, _, _)),
+            (_, _, b_step, _),
+            (_, _, b_get, (_, b_out_vr, n_b, b_out)),
+            (_, _, c_set, (_, c_in_vr, _, _)),
+            (_, _, c_get, (_, c_out_vr, _, _)),
+            (_, _, c_geti, (_, c_phase_vr, _, _)),
+        ) = self.calls
+        began, cpu = perf_counter(), process_time()
+        for n in range(STEPS):
+            t = n * h
+            c_step(cc, t, h, 1)
+            p_set(pc, p_in_vr, 4, c_out)
+            p_seti(pc, p_phase_vr, 1, c_phase)
+            p_step(pc, t, h, 1)
+            p_get(pc, p_w_vr, 4, p_w)
+            p_geti(pc, p_m_vr, 4, p_m)
+            b_set(bc, b_in_vr, 4, p_w)
+            b_step(bc, t, h, 1)
+            b_get(bc, b_out_vr, n_b, b_out)
+            c_set(cc, c_in_vr, 6, b_out)
+            c_get(cc, c_out_vr, 8, c_out)
+            c_geti(cc, c_phase_vr, 1, c_phase)
+        loop, cpu = perf_counter() - began, process_time() - cpu
+        return {"loop_s": loop, "cpu_s": cpu, "final": dict(zip(self.body_names, b_out))}
+
+    def call_costs(self) -> list[dict]:
+        """The 10 s with each call timed: the median microseconds of each of the twelve calls."""
+        times = [[] for _ in self.calls]
+        for n in range(STEPS):
+            t = n * STEP
+            for k, (_, _, fn, args) in enumerate(self.calls):
+                args = (args[0], t, *args[2:]) if args[1] is None else args
+                t0 = perf_counter_ns()
+                fn(*args)
+                times[k].append(perf_counter_ns() - t0)
+        return [
+            {
+                "instance": instance,
+                "call": call,
+                "values": args[2] if args[1] is not None else None,
+                "median_us": median(spent) / 1e3,
+            }
+            for (instance, call, _, args), spent in zip(self.calls, times)
+        ]
+
+    def free(self) -> None:
+        for i in self.instances.values():
+            i.free()
+
+
 def run_floor(out_dir) -> dict:
-    """One 10 s run; {'loop_s': wall time of the stepping loop, 'final': body outputs at the end}."""
-    p = prepared(out_dir)
-    values = start_values(p)
-    ins = {name: Instance(name, info, values[name]) for name, info in p.checked.infos.items()}
-    ctrl, prop, body = ins["controller"], ins["propulsion"], ins["body"]
-    for i in ins.values():
-        i.fmu.enterInitializationMode()
-    for i in ins.values():
-        i.fmu.exitInitializationMode()
-    body_names = ATTITUDE + tuple(v.name for v in body.info.outputs if v.name not in ATTITUDE)
-    b_out_vr, b_out = body.refs(body_names), (fmi2Real * len(body_names))()
-    n_b = len(body_names)
-    c_in_vr = ctrl.refs(ATTITUDE)
-    c_out_names = tuple(f"V{i}" for i in ROTORS) + tuple(f"U{i}" for i in ROTORS)
-    c_out_vr, c_out = ctrl.refs(c_out_names), (fmi2Real * 8)()
-    c_phase_vr, c_phase = ctrl.refs(("phase",)), (fmi2Integer * 1)()
-    p_in_vr, p_phase_vr = prop.refs(tuple(f"V{i}" for i in ROTORS)), prop.refs(("phase",))
-    p_w_vr, p_w = prop.refs(tuple(f"w{i}" for i in ROTORS)), (fmi2Real * 4)()
-    p_m_vr, p_m = prop.refs(tuple(f"model{i}" for i in ROTORS)), (fmi2Integer * 4)()
-    b_in_vr = body.refs(tuple(f"w{i}" for i in ROTORS))
-    cc, pc, bc = ctrl.c, prop.c, body.c
-    c_step, c_set, c_get, c_geti = (
-        ctrl.dll.fmi2DoStep,
-        ctrl.dll.fmi2SetReal,
-        ctrl.dll.fmi2GetReal,
-        ctrl.dll.fmi2GetInteger,
-    )
-    p_set, p_seti, p_step, p_get, p_geti = (
-        prop.dll.fmi2SetReal,
-        prop.dll.fmi2SetInteger,
-        prop.dll.fmi2DoStep,
-        prop.dll.fmi2GetReal,
-        prop.dll.fmi2GetInteger,
-    )
-    b_set, b_step, b_get = body.dll.fmi2SetReal, body.dll.fmi2DoStep, body.dll.fmi2GetReal
-    # consistent start, as the master's initialize(): every output, then the controller's
-    b_get(bc, b_out_vr, n_b, b_out)
-    p_get(pc, p_w_vr, 4, p_w)
-    p_geti(pc, p_m_vr, 4, p_m)
-    c_set(cc, c_in_vr, 6, b_out)
-    c_get(cc, c_out_vr, 8, c_out)
-    c_geti(cc, c_phase_vr, 1, c_phase)
-    h = STEP
-    began = perf_counter()
-    for n in range(STEPS):
-        t = n * h
-        c_step(cc, t, h, 1)
-        p_set(pc, p_in_vr, 4, c_out)
-        p_seti(pc, p_phase_vr, 1, c_phase)
-        p_step(pc, t, h, 1)
-        p_get(pc, p_w_vr, 4, p_w)
-        p_geti(pc, p_m_vr, 4, p_m)
-        b_set(bc, b_in_vr, 4, p_w)
-        b_step(bc, t, h, 1)
-        b_get(bc, b_out_vr, n_b, b_out)
-        c_set(cc, c_in_vr, 6, b_out)
-        c_get(cc, c_out_vr, 8, c_out)
-        c_geti(cc, c_phase_vr, 1, c_phase)
-    loop = perf_counter() - began
-    final = dict(zip(body_names, b_out))
-    for i in ins.values():
-        i.free()
-    return {"loop_s": loop, "final": final}
+    """One 10 s run of the floor loop."""
+    floor = Floor(out_dir)
+    try:
+        return floor.run()
+    finally:
+        floor.free()
+
+
+def call_costs(out_dir) -> list[dict]:
+    """The median cost of each of the twelve calls over a 10 s run."""
+    floor = Floor(out_dir)
+    try:
+        return floor.call_costs()
+    finally:
+        floor.free()

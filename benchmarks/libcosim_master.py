@@ -8,7 +8,7 @@ outputs. libcosim counts time in integer nanoseconds.
 
 from __future__ import annotations
 
-from time import perf_counter
+from time import perf_counter, process_time
 
 from libcosimpy.CosimEnums import CosimVariableType
 from libcosimpy.CosimExecution import CosimExecution
@@ -62,10 +62,10 @@ def run_libcosim(out_dir, record: bool = True) -> dict:
             for v in info.outputs:
                 if v.type in _OBSERVED:
                     series.start_time_series(index[name], v.value_reference, _OBSERVED[v.type])
-    began = perf_counter()
+    began, cpu = perf_counter(), process_time()
     if not execution.simulate_until(STEPS * step_ns):
         raise RuntimeError("libcosim: simulate_until failed")
-    loop = perf_counter() - began
+    loop, cpu = perf_counter() - began, process_time() - cpu
     final = None
     if record:  # the body's outputs at the last step, to check that the run is the same as ours
         final = {
@@ -73,4 +73,4 @@ def run_libcosim(out_dir, record: bool = True) -> dict:
             for v in infos["body"].outputs
             if v.type == "Real"
         }
-    return {"loop_s": loop, "final": final}
+    return {"loop_s": loop, "cpu_s": cpu, "final": final}

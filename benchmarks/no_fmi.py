@@ -10,7 +10,7 @@ end state must equal the co-simulation's.
 from __future__ import annotations
 
 import dataclasses
-from time import perf_counter
+from time import perf_counter, process_time
 
 from components.controller import Controller
 from components.parameters import BODY_FIELDS, load_parameters
@@ -58,7 +58,7 @@ def run_no_fmi(out_dir) -> dict:
     rates = euler_rates(s)
     h = STEP
     outputs, select, advance, step = law.outputs, motors.select, motors.advance, body.advance
-    began = perf_counter()
+    began, cpu = perf_counter(), process_time()
     for _ in range(STEPS):
         out = outputs(phi, theta, psi, *rates, *refs)
         models, K, a = select(w, out[8], models)
@@ -68,7 +68,7 @@ def run_no_fmi(out_dir) -> dict:
         phi, theta, psi_new = euler_angles(s)
         psi = unwrap(psi_new, psi)
         rates = euler_rates(s)
-    loop = perf_counter() - began
+    loop, cpu = perf_counter() - began, process_time() - cpu
     final = dict(zip(("x", "y", "z", "vx", "vy", "vz"), s[:6]))
     final.update(phi=phi, theta=theta, psi=psi, p=s[10], q=s[11], r=s[12])
-    return {"loop_s": loop, "final": final}
+    return {"loop_s": loop, "cpu_s": cpu, "final": final}

@@ -42,12 +42,12 @@ def table(results: dict) -> str:
             (
                 entry["description"],
                 f"{entry['us_per_step']:.1f}",
-                f"{entry['loop_median_s']:.3f}",
                 f"{entry['us_per_step'] / a:.2f}",
+                f"{entry['wall_us_per_step']:.1f}",
                 _difference(entry["end_state_difference_from_a"]),
             )
         )
-    header = ("variant", "us per step", "10 s loop [s]", "x (a) Gauss-Seidel", "end state vs (a)")
+    header = ("variant", "CPU us per step", "x (a) Gauss-Seidel", "wall us per step", "end state vs (a)")
     lines += _rows(header, rows)
     run = variants["a_gauss_seidel"].get("run_median_s")
     if run is not None:
@@ -58,10 +58,22 @@ def table(results: dict) -> str:
     per_fmu = results["per_fmu_us_per_step"]
     names = list(per_fmu)
     rows = [(i, *(f"{per_fmu[n][i]:.1f}" for n in names)) for i in per_fmu[names[0]]]
-    own = (variants[n]["us_per_step"] - sum(per_fmu[n].values()) for n in names)
-    rows.append(("the master's own work: loop - FMU calls", *(f"{x:.1f}" for x in own)))
+    own = (variants[n]["wall_us_per_step"] - sum(per_fmu[n].values()) for n in names)
+    rows.append(("the master's own work: wall time of the loop - FMU calls", *(f"{x:.1f}" for x in own)))
     header = tuple(SHORT.get(n, n) for n in names)
-    lines += [""] + _rows(("inside the FMU calls [us per step]", *header), rows)
+    lines += [""] + _rows(("inside the FMU calls [wall us per step]", *header), rows)
+    calls = results["fmi_calls_of_a_step"]
+    lines += [""] + _rows(
+        ("the FMI calls of one step, in order", "values", "median us"),
+        [(f"{c['instance']} {c['call']}", c["values"] or "", f"{c['median_us']:.1f}") for c in calls]
+        + [("all twelve", "", f"{sum(c['median_us'] for c in calls):.1f}")],
+    )
+    profiled = results["profile_of_a"]
+    total = profiled["total_us_per_step"]
+    lines += [""] + _rows(
+        ("(a) under cProfile: self time by origin", "share"),
+        [(where, f"{us / total:.0%}") for where, us in profiled["by_origin_us_per_step"].items()],
+    )
     body = results["body_do_step"]
     lines += [""] + _rows(
         ("rigid body, one 1 ms step", "us per call"),

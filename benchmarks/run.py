@@ -5,8 +5,10 @@ steps) through (a) our master (Gauss-Seidel and Jacobi, recording every output),
 (c) the FMI floor, (d) the closed loop without FMI and (e) our master with the native propulsion
 FMU; then the rigid body's doStep against components/, the peak memory of a 100 s and a 10 s run,
 and whether a second `quadcosim run` rebuilds or re-extracts anything. The variants run in turn,
-`--repeats` rounds; each figure is the median over the rounds. Writes benchmarks/results.json,
-the table in docs/performance.md, and prints the table.
+`--repeats` rounds; each figure is the median over the rounds. Per step, the CPU time of the
+process is the cost (the machine may be shared: then the wall time also counts other programs);
+the wall time is given beside it. Writes benchmarks/results.json, the table in
+docs/performance.md, and prints the table.
 """
 
 from __future__ import annotations
@@ -25,8 +27,8 @@ from statistics import median
 if __package__ in (None, ""):  # run as a script: make the repository importable
     sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
-from benchmarks import body_step, cache
-from benchmarks.floor import run_floor
+from benchmarks import body_step, cache, profile_run
+from benchmarks.floor import call_costs, run_floor
 from benchmarks.libcosim_master import run_libcosim
 from benchmarks.no_fmi import run_no_fmi
 from benchmarks.ours import run_ours
@@ -107,9 +109,14 @@ def measure(repeats: int, memory_repeats: int) -> dict:
         for round_ in range(repeats):
             for name, (_, fn) in variants.items():
                 runs[name].append(fn(Path(tmp) / name))
-                done = runs[name][-1]["loop_s"]
-                print(f"round {round_ + 1}/{repeats} {name}: {done:.3f} s", file=sys.stderr)
+                done = runs[name][-1]
+                print(
+                    f"round {round_ + 1}/{repeats} {name}: {done['cpu_s']:.3f} s CPU, {done['loop_s']:.3f} s",
+                    file=sys.stderr,
+                )
+        calls = call_costs(Path(tmp) / "calls")
         body = body_step.measure(Path(tmp) / "body")
+        profiled = profile_run.profile(Path(tmp) / "profile")
         memory = {
             stop: [_memory(stop, Path(tmp) / f"memory-{stop:g}") for _ in range(memory_repeats)]
             for stop in (STOP, 10 * STOP)
@@ -123,19 +130,22 @@ def measure(repeats: int, memory_repeats: int) -> dict:
         "versions": _versions(),
         "variants": {},
         "per_fmu_us_per_step": {},
+        "fmi_calls_of_a_step": calls,
         "body_do_step": body,
+        "profile_of_a": profiled,
         "memory": {},
         "second_run": second_run,
     }
     if native_error:
         results["native_propulsion_skipped"] = native_error
     for name, (description, _) in variants.items():
-        loops = [r["loop_s"] for r in runs[name]]
+        loops, cpus = [r["loop_s"] for r in runs[name]], [r["cpu_s"] for r in runs[name]]
         entry = {
             "description": description,
             "loop_s": loops,
-            "loop_median_s": median(loops),
-            "us_per_step": median(loops) / STEPS * 1e6,
+            "cpu_s": cpus,
+            "us_per_step": median(cpus) / STEPS * 1e6,
+            "wall_us_per_step": median(loops) / STEPS * 1e6,
             "end_state_difference_from_a": _same_end(reference, runs[name][0]["final"]),
         }
         if "run_s" in runs[name][0]:
@@ -157,7 +167,7 @@ def measure(repeats: int, memory_repeats: int) -> dict:
 
 
 def targets(results: dict) -> list[dict]:
-    """Each target of the issue: what was measured and whether it holds."""
+    """Each target of the issue: what was measured and whether it holds (times: CPU per step)."""
     v = {name: entry["us_per_step"] for name, entry in results["variants"].items()}
     a, b, c = v["a_gauss_seidel"], v["b_libcosim"], v["c_fmi_floor"]
     body = results["body_do_step"]

@@ -1,0 +1,72 @@
+"""Where a step of (a) goes: one hover-recovery run of our master under cProfile, by origin.
+
+The run is the whole of `execute`: loading the FMUs and writing the files are in it, a few
+percent of a 10 s run.
+
+cProfile counts the time of each Python function without its callees (a built-in such as
+getattr or math.sin is counted with the functions that call it). A ctypes call into an FMU
+is no Python function: its time, less the Python the FMU runs (the slave, pythonfmu's get/set,
+components/), stays with the master's function that made the call. So the master's hot-path
+functions (`Slave.set_inputs`, `get_outputs`, `do_step`) hold the cost of ctypes and of
+pythonfmu's C++ wrapper besides their own few lines. cProfile slows every Python call, so the
+shares, not the absolute times, are the result.
+"""
+
+from __future__ import annotations
+
+import cProfile
+import pstats
+from pathlib import Path
+
+from .ours import run_ours
+from .workload import STEPS
+
+#: Origin of a function by its file: the first pattern found in the path wins.
+ORIGINS = (
+    ("/orchestrator/slave.py", "master: FMI calls (ctypes + pythonfmu's C++ inside)"),
+    ("/orchestrator/", "master: the rest"),
+    ("/pythonfmu/", "pythonfmu's Python (fmi2slave.py)"),
+    ("slave_base.py", "slaves: SlaveBase"),
+    ("_fmu_", "slaves: the three FMU scripts"),
+    ("/components/", "components/: the physics"),
+    ("/numpy/", "files: the CSV written after the loop and read back (numpy)"),
+)
+OTHER = "other"
+
+
+def origin(file: str) -> str:
+    for pattern, name in ORIGINS:
+        if pattern in file:
+            return name
+    return OTHER
+
+
+def profile(out_dir, rows: int = 12) -> dict:
+    """Self time per step [us] under cProfile, by origin and for the top functions."""
+    profiler = cProfile.Profile()
+    profiler.enable()
+    run_ours(Path(out_dir))
+    profiler.disable()
+    stats = pstats.Stats(profiler).stats
+    by_origin: dict[str, float] = {}
+    functions = []
+    for (file, line, function), (_, ncalls, tottime, _, callers) in stats.items():
+        us = tottime / STEPS * 1e6
+        if file == "~" and callers:  # a built-in (getattr, math.sin, ...): its callers' origins
+            total = sum(c[2] for c in callers.values()) or 1.0
+            for (caller_file, *_), c in callers.items():
+                key = origin(caller_file)
+                by_origin[key] = by_origin.get(key, 0.0) + us * c[2] / total
+        else:
+            by_origin[origin(file)] = by_origin.get(origin(file), 0.0) + us
+        functions.append((us, ncalls / STEPS, f"{Path(file).name}:{line}({function})", origin(file)))
+    functions.sort(reverse=True)
+    total = sum(by_origin.values())
+    return {
+        "total_us_per_step": total,
+        "by_origin_us_per_step": dict(sorted(by_origin.items(), key=lambda item: -item[1])),
+        "top": [
+            {"function": name, "origin": where, "calls_per_step": calls, "self_us_per_step": us}
+            for us, calls, name, where in functions[:rows]
+        ],
+    }
