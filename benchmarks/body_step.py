@@ -10,7 +10,9 @@ the body tilted as in the hover recovery):
 
 The slave levels call the very class the FMU carries (imported from its extracted resources/),
 in this process, without FMI. Then cProfile runs the doSteps through FMI, for the functions
-behind them; fmi2SetReal of the 4 inputs and fmi2GetReal of the 16 outputs are timed too.
+behind them. fmi2SetReal of the 4 inputs and fmi2GetReal of the 16 outputs are timed through FMI
+and as the slave's own set_real/get_real; their difference is pythonfmu's C++ and ctypes, and
+`native_call_us` times a call to a C FMU, which is ctypes alone.
 """
 
 from __future__ import annotations
@@ -19,6 +21,7 @@ import cProfile
 import importlib
 import pstats
 import sys
+from collections.abc import Callable
 from pathlib import Path
 from statistics import median
 from time import perf_counter_ns
@@ -27,7 +30,7 @@ from fmpy.fmi2 import fmi2Real
 
 from components.parameters import load_parameters
 from components.rigid_body import RigidBody, state_from_euler
-from orchestrator.fmu import extract_fmu
+from orchestrator.fmu import extract_fmu, read_fmu
 
 from .floor import Instance
 from .workload import STEP, prepared, start_values
@@ -35,7 +38,13 @@ from .workload import STEP, prepared, start_values
 STATE = ("x0", "y0", "z0", "phi0", "theta0", "psi0", "vx0", "vy0", "vz0", "p0", "q0", "r0")
 
 
-def _median_us(times: list[int]) -> float:
+def _median_us(call: Callable[[int], object], calls: int, first: int = 0) -> float:
+    """Median microseconds of call(n) for n = first, first + 1, ... (`calls` calls)."""
+    times = []
+    for n in range(first, first + calls):
+        t0 = perf_counter_ns()
+        call(n)
+        times.append(perf_counter_ns() - t0)
     return median(times) / 1e3
 
 
@@ -71,55 +80,34 @@ def measure(out_dir, calls: int = 5000, profile_rows: int = 14) -> dict:
     w = (params.hover_speed,) * 4
     h = STEP
     body = RigidBody(params)
-    s = state_from_euler(*(values.get(name, 0.0) for name in STATE))
-    times = []
-    for _ in range(calls):
-        t0 = perf_counter_ns()
-        s = body.advance(s, w, h, w_prev=w)
-        times.append(perf_counter_ns() - t0)
-    result = {"components_us": _median_us(times)}
+    s = [state_from_euler(*(values.get(name, 0.0) for name in STATE))]
 
+    def physics(n):
+        s[0] = body.advance(s[0], w, h, w_prev=w)
+
+    result = {"components_us": _median_us(physics, calls)}
     slave = _in_python(info, values, w)
-    times = []
-    for _ in range(calls):
-        t0 = perf_counter_ns()
-        slave.advance(h)
-        times.append(perf_counter_ns() - t0)
-    result["slave_advance_us"] = _median_us(times)
+    result["slave_advance_us"] = _median_us(lambda n: slave.advance(h), calls)
     slave = _in_python(info, values, w)
-    times = []
-    for n in range(calls):
-        t0 = perf_counter_ns()
-        slave.do_step(n * h, h)
-        times.append(perf_counter_ns() - t0)
-    result["slave_do_step_us"] = _median_us(times)
+    result["slave_do_step_us"] = _median_us(lambda n: slave.do_step(n * h, h), calls)
+    refs = [info.variables[f"w{i}"].value_reference for i in (1, 2, 3, 4)]
+    result["slave_set_real_4_us"] = _median_us(lambda n: slave.set_real(refs, list(w)), calls)
+    out_names = [v.name for v in info.outputs]
+    out_vrs = [info.variables[name].value_reference for name in out_names]
+    result["slave_get_real_16_us"] = _median_us(lambda n: slave.get_real(out_vrs), calls)
 
     fmu = Instance("body", info, values)
-    w_refs = fmu.refs([f"w{i}" for i in (1, 2, 3, 4)])
-    w_values = (fmi2Real * 4)(*w)
-    out_names = [v.name for v in info.outputs]
+    w_refs, w_values = fmu.refs([f"w{i}" for i in (1, 2, 3, 4)]), (fmi2Real * 4)(*w)
     out_refs, out_values = fmu.refs(out_names), (fmi2Real * len(out_names))()
+    n_out = len(out_names)
     dll, c = fmu.dll, fmu.c
-    dll.fmi2SetReal(c, w_refs, 4, w_values)
+    set_real, do_step, get_real = dll.fmi2SetReal, dll.fmi2DoStep, dll.fmi2GetReal
+    set_real(c, w_refs, 4, w_values)
     fmu.fmu.enterInitializationMode()
     fmu.fmu.exitInitializationMode()
-    set_t, step_t, get_t = [], [], []
-    set_real, do_step, get_real = dll.fmi2SetReal, dll.fmi2DoStep, dll.fmi2GetReal
-    n_out = len(out_names)
-    for n in range(calls):
-        t0 = perf_counter_ns()
-        set_real(c, w_refs, 4, w_values)
-        t1 = perf_counter_ns()
-        do_step(c, n * h, h, 1)
-        t2 = perf_counter_ns()
-        get_real(c, out_refs, n_out, out_values)
-        t3 = perf_counter_ns()
-        set_t.append(t1 - t0)
-        step_t.append(t2 - t1)
-        get_t.append(t3 - t2)
-    result["fmi_do_step_us"] = _median_us(step_t)
-    result["fmi_set_real_4_us"] = _median_us(set_t)
-    result["fmi_get_real_16_us"] = _median_us(get_t)
+    result["fmi_do_step_us"] = _median_us(lambda n: do_step(c, n * h, h, 1), calls)
+    result["fmi_set_real_4_us"] = _median_us(lambda n: set_real(c, w_refs, 4, w_values), calls)
+    result["fmi_get_real_16_us"] = _median_us(lambda n: get_real(c, out_refs, n_out, out_values), calls)
     result["ratio_fmi_to_components"] = result["fmi_do_step_us"] / result["components_us"]
 
     profiler = cProfile.Profile()
@@ -143,3 +131,17 @@ def measure(out_dir, calls: int = 5000, profile_rows: int = 14) -> dict:
     result["profile_total_us_per_step"] = stats.total_tt / calls * 1e6
     result["profile"] = rows[:profile_rows]
     return result
+
+
+def native_call_us(fmu_path: Path, calls: int = 5000) -> float:
+    """Median microseconds of fmi2GetReal of 4 values on a native (C) FMU: ctypes' share of a call."""
+    info = read_fmu(fmu_path)
+    fmu = Instance("native", info, {})
+    fmu.fmu.enterInitializationMode()
+    fmu.fmu.exitInitializationMode()
+    refs, values = fmu.refs([f"w{i}" for i in (1, 2, 3, 4)]), (fmi2Real * 4)()
+    get_real, c = fmu.dll.fmi2GetReal, fmu.c
+    try:
+        return _median_us(lambda n: get_real(c, refs, 4, values), calls)
+    finally:
+        fmu.free()

@@ -82,9 +82,25 @@ def table(results: dict) -> str:
             ("slave's advance (+ the 16 outputs), no FMI", f"{body['slave_advance_us']:.1f}"),
             ("SlaveBase.do_step (+ checks, snapshot), no FMI", f"{body['slave_do_step_us']:.1f}"),
             ("fmi2DoStep through ctypes", f"{body['fmi_do_step_us']:.1f}"),
-            ("fmi2SetReal, the 4 inputs", f"{body['fmi_set_real_4_us']:.1f}"),
-            ("fmi2GetReal, the 16 outputs", f"{body['fmi_get_real_16_us']:.1f}"),
-        ],
+            (
+                "fmi2SetReal, the 4 inputs (the slave's set_real alone)",
+                f"{body['fmi_set_real_4_us']:.1f} ({body['slave_set_real_4_us']:.1f})",
+            ),
+            (
+                "fmi2GetReal, the 16 outputs (the slave's get_real alone)",
+                f"{body['fmi_get_real_16_us']:.1f} ({body['slave_get_real_16_us']:.1f})",
+            ),
+        ]
+        + (
+            [
+                (
+                    "fmi2GetReal of 4 values on the native C FMU: ctypes alone",
+                    f"{body['native_fmi_get_real_4_us']:.1f}",
+                )
+            ]
+            if "native_fmi_get_real_4_us" in body
+            else []
+        ),
     )
     memory = results["memory"]
     lines += [""] + _rows(

@@ -116,6 +116,8 @@ def measure(repeats: int, memory_repeats: int) -> dict:
                 )
         calls = call_costs(Path(tmp) / "calls")
         body = body_step.measure(Path(tmp) / "body")
+        if native is not None:
+            body["native_fmi_get_real_4_us"] = body_step.native_call_us(native)
         profiled = profile_run.profile(Path(tmp) / "profile")
         memory = {
             stop: [_memory(stop, Path(tmp) / f"memory-{stop:g}") for _ in range(memory_repeats)]
