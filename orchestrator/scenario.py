@@ -132,9 +132,11 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
         path = builtins[text]
     if not path.is_file():
         raise UserError(f"{path}: no such scenario file")
-    source = path.read_text(encoding="utf-8")
     try:
+        source = path.read_text(encoding="utf-8")
         table = tomllib.loads(source)
+    except UnicodeDecodeError as error:
+        raise UserError(f"{path}: not a TOML file: byte {error.start} is not UTF-8 text") from None
     except tomllib.TOMLDecodeError as error:
         raise UserError(f"{path}: {error}") from None
     return parse_scenario(table, path, source)
