@@ -1,12 +1,15 @@
 """Master algorithms: they move values between slaves and step them, nothing else.
 
-Every algorithm keeps the coupled system consistent at each communication point t_k: the
-outputs of instances without feedthrough are those of their state at t_k, and the instances with
-feedthrough have been given their inputs at t_k and asked for their outputs, in stepping order
-(`communicate`). Then a step:
+At the start and after every event, the coupled system is made consistent: the outputs of
+instances without feedthrough are those of their state, and the instances with feedthrough are
+given their inputs and asked for their outputs, in stepping order (`communicate`). Gauss-Seidel
+also does so at every communication point t_k. Then a step:
   - Gauss-Seidel: in stepping order (coupling.py), each instance gets its inputs from the latest
     outputs (of t_k+1 for the instances that already stepped), steps, and its outputs are read;
-  - Jacobi: every instance gets its inputs from the outputs of t_k, all step, all outputs are read;
+  - Jacobi (libcosim's fixed-step algorithm): every instance, feedthrough ones included, gets its
+    inputs from the outputs read after the previous step, all step, all outputs are read. A
+    feedthrough instance's outputs are thus those of its inputs of t_k, seen by the others one
+    step later;
   - adaptive: Gauss-Seidel steps with the step size chosen by step doubling: one step of H and two
     of H/2 from the same saved FMU states; the difference of the exchanged variables, scaled by
     atol + rtol |x|, is the error estimate. A step with error > 1 is rolled back through
@@ -103,11 +106,10 @@ class FixedStep(Algorithm):
                 continue
             slave = node.slave
             read_now = not node.feedthrough and m == 1
-            if self.jacobi:  # every input from t_k: all set before anyone steps
-                if not node.feedthrough:
-                    pulls.append((node.pull, slave.set_inputs))
+            if self.jacobi:  # every input from the outputs read at t_k: all set before anyone steps
+                pulls.append((node.pull, slave.set_inputs))
                 steps.append((None, None, slave.do_step, None, m))
-                if read_now:
+                if m == 1:
                     gets.append(slave.get_outputs)
             else:
                 # feedthrough instances got their inputs in `communicate`; again only if a source moved on
@@ -125,10 +127,11 @@ class FixedStep(Algorithm):
                     changed.add(node.index)
         q = (p + 1) % self.period
         for k, node in enumerate(self.nodes):  # a slower instance's outputs change at its own next point
-            if not node.feedthrough and self.multiples[k] > 1 and q % self.multiples[k] == 0:
+            own = not node.feedthrough or self.jacobi
+            if own and self.multiples[k] > 1 and q % self.multiples[k] == 0:
                 after.append(node.slave.get_outputs)
         for k, node in enumerate(self.nodes):
-            if node.feedthrough and q % self.multiples[k] == 0:
+            if node.feedthrough and not self.jacobi and q % self.multiples[k] == 0:
                 after += [node.pull, node.slave.set_inputs, node.slave.get_outputs]
         return tuple(pulls), tuple(steps), tuple(gets + after)
 

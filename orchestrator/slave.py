@@ -3,12 +3,19 @@
 The hot path (`set_inputs`, `get_outputs`, `do_step`) calls the FMU's C functions directly with
 ctypes arrays built once by `configure`: one fmi2SetReal/fmi2SetInteger/fmi2SetBoolean per type
 and step over the connected inputs, one fmi2Get* per type over every output, no per-step
-allocation. Time spent inside the FMU's calls is summed in `time_ns`. The FMU is instantiated
-with logging on and a logger that keeps its last messages, so that an error quotes the FMU's own
-words. Any status worse than fmi2Warning raises SlaveError. After fmi2Error the instance is only
-freed (fmi2FreeInstance), never called again. After fmi2Fatal, FMI 2.0 forbids any further call
-to any instance of that FMU: they are abandoned, not freed (pythonfmu has already released a
-fatal instance, and freeing it again corrupts the host's memory); their callbacks are kept alive.
+allocation. Time spent inside the FMU's calls is summed in `time_ns`.
+
+The FMU is instantiated with logging on, so that an error quotes the FMU's own words. All
+instances share one set of callbacks that lives as long as the process and routes each message
+by instance name to that instance's last messages: pythonfmu FMUs may call the logger another
+instance gave them, after that instance is gone, and fmpy's logger proxy keeps one process-wide
+pointer, so per-instance callbacks (or the proxy) leave dangling pointers behind. Messages arrive
+unformatted (no printf arguments); '%%' is unescaped.
+
+Any status worse than fmi2Warning raises SlaveError. After fmi2Error the instance is only freed
+(fmi2FreeInstance), never called again. After fmi2Fatal, FMI 2.0 forbids any further call to any
+instance of that FMU: they are abandoned, not freed (pythonfmu has already released a fatal
+instance, and freeing it again corrupts the host's memory).
 """
 
 from __future__ import annotations
@@ -54,17 +61,26 @@ _GETTER = {
     "String": "fmi2GetString",
 }
 
-try:  # fmpy's native proxy formats printf-style messages before they reach Python
-    from fmpy.logging import addLoggerProxy
-except Exception:  # pragma: no cover - platforms without fmpy's logging library
-    addLoggerProxy = None
-
-
 #: Extraction folders of FMUs that answered fmi2Fatal, and the abandoned instances of them.
 _FATAL: set[str] = set()
 _ABANDONED: list = []
 #: Instantiated slaves by instance name, for routing log messages.
 _LIVE: weakref.WeakValueDictionary[bytes, Slave] = weakref.WeakValueDictionary()
+
+
+def _route(env, instance, status, category, message) -> None:
+    """The one logger of every instance: keep the message with the live instance of that name."""
+    slave = _LIVE.get(instance) if instance else None
+    if slave is not None:
+        text = message.decode("utf-8", "replace").replace("%%", "%") if message else ""
+        slave.messages.append((status, " ".join(text.split())))
+
+
+#: The callbacks every instance gets; module-level, so never freed while an FMU may call them.
+_CALLBACKS = fmi2CallbackFunctions()
+_CALLBACKS.logger = fmi2CallbackLoggerTYPE(_route)
+_CALLBACKS.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+_CALLBACKS.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
 
 
 class SlaveError(RunError):
@@ -113,23 +129,10 @@ class Slave:
         )
         dll = self._fmu.dll
         self._do_step_fn = dll.fmi2DoStep
-        self._callbacks = fmi2CallbackFunctions()
-        self._callbacks.logger = fmi2CallbackLoggerTYPE(self._log)
-        self._callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
-        self._callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
-        if addLoggerProxy is not None:
-            addLoggerProxy(ctypes.byref(self._callbacks))
         self._set_calls: tuple = ()
         self._get_calls: tuple = ()
 
     # -- messages -------------------------------------------------------------------------
-    def _log(self, env, instance, status, category, message):
-        # pythonfmu FMUs in one process may all call the logger of the last instantiated one:
-        # the instance name says whose message it is
-        target = _LIVE.get(instance, self) if instance else self
-        text = message.decode("utf-8", "replace") if message else ""
-        target.messages.append((status, " ".join(text.split())))
-
     def last_message(self) -> str:
         """The FMU's last logged messages of status Discard or worse (else its last message)."""
         bad = [text for status, text in self.messages if status >= 2]
@@ -160,13 +163,13 @@ class Slave:
         fmu = self._fmu
         self.time = start_time
         resources = Path(fmu.unzipDirectory, "resources").as_uri().encode()
+        _LIVE[self.name.encode()] = self  # before the call: instantiation may log
         self._component = fmu.fmi2Instantiate(
-            self.name.encode(), 1, self.info.guid.encode(), resources, ctypes.byref(self._callbacks), 0, 1
+            self.name.encode(), 1, self.info.guid.encode(), resources, ctypes.byref(_CALLBACKS), 0, 1
         )
         if not self._component:
             self._component = None
             raise SlaveError(self, "fmi2Instantiate", None)
-        _LIVE[self.name.encode()] = self
         self._setup_experiment(start_time, stop_time)
 
     def _setup_experiment(self, start_time: float, stop_time: float | None) -> None:
@@ -214,7 +217,7 @@ class Slave:
         if self._fmu is None:
             return
         if self._fmu.unzipDirectory in _FATAL:
-            _ABANDONED.append((self._fmu, self._callbacks))
+            _ABANDONED.append(self._fmu)
             self._component = self._fmu = None
             return
         try:

@@ -9,6 +9,7 @@ the same, so the two differ only by rounding (libcosim counts time in integer na
 
 import math
 
+import numpy as np
 import pytest
 from fmus_host import OK, Instance, unpacked
 
@@ -148,8 +149,12 @@ def run_jacobi(fmus, start) -> dict:
     return recorded
 
 
-def test_libcosim_closed_loop_equals_an_fmpy_jacobi_loop(fmus, start):
-    libcosim = run_libcosim(fmus, start)
+@pytest.fixture(scope="module")
+def libcosim(fmus, start):
+    return run_libcosim(fmus, start)
+
+
+def test_libcosim_closed_loop_equals_an_fmpy_jacobi_loop(fmus, start, libcosim):
     jacobi = run_jacobi(fmus, start)
     worst = max(abs(a - b) for key in RECORDED for a, b in zip(libcosim[key], jacobi[key], strict=True))
     assert worst <= 1e-9
@@ -157,3 +162,18 @@ def test_libcosim_closed_loop_equals_an_fmpy_jacobi_loop(fmus, start):
     tilt = math.radians(10.0)
     assert abs(jacobi["body", "phi"][0] - tilt) < 1e-4 and abs(jacobi["body", "phi"][-1]) < 1e-3
     assert abs(jacobi["body", "theta"][-1]) < 1e-3 and abs(jacobi["body", "psi"][-1]) < 1e-3
+
+
+def test_libcosim_equals_the_orchestrators_jacobi_master(libcosim, tmp_path):
+    """`quadcosim run hover-recovery --master jacobi` steps like libcosim's fixed-step algorithm."""
+    from orchestrator.run import RunOptions, run_scenario
+    from orchestrator.scenario import load_scenario
+
+    report = run_scenario(
+        load_scenario("hover-recovery"), RunOptions(out_dir=tmp_path, master="jacobi", step=1e-3, plot=False)
+    )
+    columns = report.columns
+    assert len(columns["time"]) == STEPS + 1
+    ours = {key: columns[f"{key[0]}.{key[1]}"][1:] for key in RECORDED}
+    worst = max(float(np.max(np.abs(np.asarray(libcosim[key]) - ours[key]))) for key in RECORDED)
+    assert worst <= 1e-9

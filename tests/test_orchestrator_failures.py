@@ -82,7 +82,7 @@ def test_after_a_fatal_error_the_fmu_is_never_called_again(loop, tmp_path):
     # FMI 2.0: after fmi2Fatal no function of that FMU may be called, not even fmi2FreeInstance
     # (pythonfmu has released the instance; freeing it again corrupts memory). It is abandoned
     # with its callbacks kept alive; the healthy gain is terminated, freed and unloaded.
-    abandoned = [fmu for fmu, _ in slave_module._ABANDONED]
+    abandoned = list(slave_module._ABANDONED)
     assert lag._fmu is None and gain._fmu is None
     assert any(fmu.unzipDirectory == str(slave_module.extract_fmu(loop.infos["lag"])) for fmu in abandoned)
     assert not any(

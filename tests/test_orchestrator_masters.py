@@ -70,7 +70,8 @@ def test_fixed_step_masters_converge_first_order_on_hover_recovery(master, check
         assert errors[0] > errors[1] > errors[2] > 0
         for big, small in zip(errors, errors[1:]):
             assert 0.3 < small / big < 0.65, errors  # first order: halving the step about halves the error
-    assert to_reference[0] < 2e-3  # [rad] at 1 ms
+    # [rad] at 1 ms; Jacobi lets the controller see the body one step late (libcosim's algorithm)
+    assert to_reference[0] < {"gauss-seidel": 5e-4, "jacobi": 3e-3}[master]
 
 
 def test_gauss_seidel_feeds_the_body_new_rotor_speeds_and_jacobi_old_ones(checked, tmp_path):
@@ -95,10 +96,14 @@ def test_a_digital_controller_at_250_hz_holds_its_outputs_between_samples(master
     V1 = slow["controller.V1"]
     blocks = V1[: len(V1) - 1].reshape(-1, 4)  # rows 4k .. 4k+3 belong to the sample at t = 4k ms
     assert np.all(blocks == blocks[:, :1])
-    assert np.all(np.diff(blocks[:, 0]) != 0)  # and it does change at every sample in this transient
+    samples = blocks[:, 0]
+    free = (samples[:-1] > 0.0) & (samples[:-1] < 12.0) & (samples[1:] > 0.0) & (samples[1:] < 12.0)
+    assert free.sum() > 10 and np.all(np.diff(samples)[free] != 0)  # it changes at every unclamped sample
     assert np.count_nonzero(np.diff(slow["body.phi"])[1:]) == len(V1) - 2  # the body still moves every 1 ms
     gap = max(np.max(np.abs(slow[n] - fast[n])) for n in ANGLES)
-    assert 1e-5 < gap < 2e-2  # a 4 ms sample-and-hold delay in a loop that settles in 0.5 s
+    # a 4 ms sample-and-hold in a loop that settles in 0.5 s; under Jacobi the controller also sees
+    # the body one of its own periods late
+    assert 1e-5 < gap < {"gauss-seidel": 2e-2, "jacobi": 6e-2}[master]
 
 
 def test_adaptive_rejects_rolls_back_and_ends_within_its_tolerance(checked, tmp_path):
