@@ -236,10 +236,13 @@ def cmd_build(args) -> int:
         print(f"{name:12s} {path}")
     if args.native:
         try:
-            from fmus.native.build import build_native
+            from fmus.native.build import NativeBuildError, build_native
         except ImportError:
             raise UserError("--native: fmus/native/build.py is not available in this installation") from None
-        print(f"{'Native':12s} {build_native(out)}")
+        try:
+            print(f"{'Native':12s} {build_native(out)}")
+        except NativeBuildError as error:
+            raise UserError(f"--native: {error}") from None
     return 0
 
 
