@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import struct
 import tempfile
 from pathlib import Path
 
@@ -11,6 +12,7 @@ from .slave import Slave
 
 #: Digits written per value: enough for a float64 to read back exactly.
 CSV_FORMAT = "%.17g"
+_TIME = struct.Struct("=d")
 
 
 class Observer:
@@ -29,12 +31,14 @@ class Observer:
 class Recorder(Observer):
     """Every output of every instance, named `instance.variable`, recorded to a CSV file.
 
-    At each communication point the values go into a preallocated numpy block of `chunk_rows`
-    rows; a full block is appended, as raw float64, to an unnamed spool file beside the CSV, so
-    memory stays bounded on long runs and the stepping loop formats no text. `finish` (also after
-    a failed run) writes the CSV from the spool, block by block: formatting a row of 41 values
-    with 17 digits costs about 25 us, more than the rest of the master's work in a step. The first
-    column is `time` [s].
+    At each communication point the output buffers' bytes (float64 Reals, int32 Integers and
+    Booleans, as the FMI calls left them) are copied, with the time, into one row of a
+    preallocated block of `chunk_rows` rows: one slice assignment per buffer, about 1 us a row. A
+    full block is appended to an unnamed spool file beside the CSV, so memory stays bounded on
+    long runs and the stepping loop formats no text. `finish` (also after a failed run) writes
+    the CSV from the spool, block by block, every value as a float64: formatting a row of 41
+    values with 17 digits costs about 25 us, more than the rest of the master's work in a step.
+    The first column is `time` [s].
     """
 
     def __init__(self, path: str | Path, chunk_rows: int = 4096):
@@ -46,14 +50,17 @@ class Recorder(Observer):
         self._spool = None
 
     def start(self, slaves: list[Slave], t: float) -> None:
-        spans, col = [], 1
+        fields, buffers = [("time", np.float64)], []
         for slave in slaves:
             for batch in slave.outputs:
                 self.columns += [f"{slave.name}.{name}" for name in batch.names]
-                spans.append((slice(col, col + batch.n), np.ctypeslib.as_array(batch.values)))
-                col += batch.n
-        self._spans = tuple(spans)
-        self._block = np.empty((self.chunk_rows, col))
+                fields.append((f"b{len(buffers)}", np.dtype(batch.values._type_), (batch.n,)))
+                buffers.append(memoryview(batch.values).cast("B"))
+        self._row_type = np.dtype(fields)  # packed: the fields' bytes follow one another
+        offsets = [self._row_type.fields[name][1] for name, *_ in fields[1:]]
+        self._parts = tuple((b, offset, offset + b.nbytes) for b, offset in zip(buffers, offsets))
+        self._block = bytearray(self.chunk_rows * self._row_type.itemsize)
+        self._rows = memoryview(self._block)
         self._row = 0
         self.path.parent.mkdir(parents=True, exist_ok=True)
         self._file = open(self.path, "w", newline="")
@@ -61,18 +68,25 @@ class Recorder(Observer):
         self._spool = tempfile.TemporaryFile(dir=self.path.parent, prefix=f".{self.path.name}-")
 
     def observe(self, t: float) -> None:
-        row = self._block[self._row]
-        row[0] = t
-        for span, values in self._spans:
-            row[span] = values
+        rows, base = self._rows, self._row * self._row_type.itemsize
+        _TIME.pack_into(rows, base, t)
+        for values, start, end in self._parts:
+            rows[base + start : base + end] = values
         self._row += 1
         if self._row == self.chunk_rows:
-            self._spool_block()
+            self._spool.write(rows)
+            self.rows_written += self._row
+            self._row = 0
 
-    def _spool_block(self) -> None:
-        self._block[: self._row].tofile(self._spool)
-        self.rows_written += self._row
-        self._row = 0
+    def _write_csv(self, rows: np.ndarray) -> None:
+        table = np.empty((len(rows), len(self.columns)))
+        table[:, 0] = rows["time"]
+        col = 1
+        for name in self._row_type.names[1:]:
+            n = self._row_type.fields[name][0].shape[0]
+            table[:, col : col + n] = rows[name]
+            col += n
+        np.savetxt(self._file, table, fmt=CSV_FORMAT, delimiter=",")
 
     def finish(self) -> None:
         if self._file is None:  # never started (the run failed before its first point): header only
@@ -80,12 +94,10 @@ class Recorder(Observer):
             self.path.write_text(",".join(self.columns) + "\n")
             return
         try:
-            last = self._block[: self._row]
             self._spool.seek(0)
             for _ in range(self.rows_written // self.chunk_rows):
-                block = np.fromfile(self._spool, count=self._block.size).reshape(self._block.shape)
-                np.savetxt(self._file, block, fmt=CSV_FORMAT, delimiter=",")
-            np.savetxt(self._file, last, fmt=CSV_FORMAT, delimiter=",")
+                self._write_csv(np.fromfile(self._spool, dtype=self._row_type, count=self.chunk_rows))
+            self._write_csv(np.frombuffer(self._block, dtype=self._row_type, count=self._row))
             self.rows_written += self._row
             self._row = 0
         finally:
