@@ -28,7 +28,8 @@ def lost(index: int, values: dict[str, object], error: BaseException) -> dict:
 def local(job: Job, runs: Runs, workers: int) -> Iterator[dict]:
     """On `workers` processes of this machine; each sets the sweep up once (its initializer)."""
     context = multiprocessing.get_context("spawn")  # a fresh interpreter: no inherited FMU state
-    with ProcessPoolExecutor(workers, mp_context=context, initializer=worker.start, initargs=(job,)) as pool:
+    pool = ProcessPoolExecutor(workers, mp_context=context, initializer=worker.start_process, initargs=(job,))
+    with pool:
         futures = {pool.submit(worker.run, job, index, values): (index, values) for index, values in runs}
         try:
             for future in as_completed(futures):

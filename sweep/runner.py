@@ -36,7 +36,7 @@ class SweepOptions:
     parameters: list[Parameter]
     samples: int | None = None
     seed: int = 0
-    workers: int | None = None  # local processes (default: the number of cores)
+    workers: int | None = None  # local processes (default: the cores this process may use)
     scheduler: str | None = None  # tcp://HOST:PORT of a Dask scheduler
     settling: tuple[str, ...] = DEFAULT_SETTLING
     band: float = 0.02  # settling band, a fraction of the change
@@ -58,6 +58,11 @@ class Summary:
     ran: int
     failed: int = field(default=0)  # of the runs in the table
     passed: int = field(default=0)
+
+
+def cores() -> int:
+    """The cores this process may run on."""
+    return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
 
 
 def _absolute(options: RunOptions) -> RunOptions:
@@ -135,7 +140,7 @@ def run_sweep(scenario: Scenario, options: RunOptions, sweep: SweepOptions) -> S
     prepare(scenario, dataclasses.replace(options, overrides={**options.overrides, **runs[0]}), checked)
     layout = layout_of(scenario, sweep, checked)
     metric = metric_of(layout, sweep.metric)
-    workers = sweep.workers or os.cpu_count() or 1
+    workers = cores() if sweep.workers is None else sweep.workers
     if workers < 1:
         raise UserError(f"--workers {workers}: must be >= 1")
     out = options.out_dir

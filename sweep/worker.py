@@ -10,6 +10,7 @@ temporary folder, removed after the run, unless the job keeps them.
 
 from __future__ import annotations
 
+import signal
 import tempfile
 import threading
 from dataclasses import dataclass, field, replace
@@ -73,6 +74,20 @@ class State:
 
 
 _local = threading.local()
+_interrupted = threading.Event()
+
+
+def _on_interrupt(signum, frame):
+    _interrupted.set()
+    raise KeyboardInterrupt
+
+
+def start_process(job: Job) -> None:
+    """The initializer of a local worker process: Ctrl-C stops the run, and `run` then raises
+    KeyboardInterrupt instead of a failed row (the FMU may have turned it into an error), so
+    that an interrupted run is left out of the table and the resume runs it."""
+    signal.signal(signal.SIGINT, _on_interrupt)
+    start(job)
 
 
 def start(job: Job) -> State:
@@ -100,6 +115,8 @@ def run(job: Job, index: int, values: dict[str, object]) -> dict:
             row.update(measure(report, job.layout, job.band))
     except Exception as error:  # noqa: BLE001 - a failed run is a row, never a lost sweep
         row["error"] = f"{type(error).__name__}: {error}" if not str(error) else str(error)
+    if _interrupted.is_set():
+        raise KeyboardInterrupt
         row["wall_time_s"] = perf_counter() - began
     return row
 

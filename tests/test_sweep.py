@@ -4,6 +4,11 @@ failed runs are rows and the rest complete; a resumed sweep runs only what is mi
 import csv
 import json
 import math
+import os
+import signal
+import subprocess
+import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -57,7 +62,7 @@ def scenario_file(tmp_path_factory):
 def sweep(scenario_file, out, params, **options):
     return run_sweep(
         load_scenario(scenario_file),
-        RunOptions(out_dir=out, plot=options.pop("plot", False)),
+        RunOptions(out_dir=out, plot=options.pop("plot", False), stop=options.pop("stop", None)),
         SweepOptions([parse_param(p) for p in params], progress=False, **options),
     )
 
@@ -211,3 +216,23 @@ def test_cli_sweep_prints_a_summary_and_exits_1_when_a_run_failed(scenario_file,
     assert (tmp_path / "roll-runs" / "run-00000" / "roll.csv").is_file()
     assert main([*args, "--param", "body.m=0.5"]) == 0
     assert math.isfinite(float(read_table(tmp_path / "roll-sweep.csv")[0]["end_time_s"]))
+
+
+def test_ctrl_c_keeps_the_finished_runs_and_the_resume_runs_the_rest(scenario_file, tmp_path):
+    args = ["sweep", str(scenario_file), "--out", str(tmp_path), "--workers", "2", "--no-plot", "--stop", "1"]
+    args += ["--param", "controller.Kp1=0.2:0.6:24"]
+    quadcosim = [sys.executable, "-c", "import sys; from orchestrator.cli import main; sys.exit(main())"]
+    process = subprocess.Popen([*quadcosim, *args], start_new_session=True, stderr=subprocess.PIPE, text=True)
+    table = tmp_path / "roll-sweep.csv"
+    deadline = time.monotonic() + 120
+    while process.poll() is None and time.monotonic() < deadline:
+        if table.is_file() and len(table.read_text().splitlines()) >= 3:  # the header and two runs
+            break
+        time.sleep(0.05)
+    os.killpg(process.pid, signal.SIGINT)  # what Ctrl-C sends: the sweep and its workers
+    _, err = process.communicate(timeout=60)
+    assert process.returncode == 130 and "interrupted" in err
+    kept = read_table(table)
+    assert 2 <= len(kept) < 24 and all(row["complete"] == "True" for row in kept)
+    resumed = sweep(scenario_file, tmp_path, ["controller.Kp1=0.2:0.6:24"], workers=2, stop=1.0)
+    assert (resumed.skipped, resumed.ran, resumed.failed) == (len(kept), 24 - len(kept), 0)
