@@ -8,6 +8,7 @@ outputs. libcosim counts time in integer nanoseconds.
 
 from __future__ import annotations
 
+from pathlib import Path
 from time import perf_counter, process_time
 
 from libcosimpy.CosimEnums import CosimVariableType
@@ -22,10 +23,10 @@ NS = 1_000_000_000
 _OBSERVED = {"Real": CosimVariableType.REAL, "Integer": CosimVariableType.INTEGER}
 
 
-def run_libcosim(out_dir, record: bool = True) -> dict:
-    """One 10 s run; {'loop_s': wall time of simulate_until, 'final': body outputs at the end or None}."""
+def run_libcosim(out_dir, record: bool = True, replace: dict[str, Path] | None = None) -> dict:
+    """One 10 s run; {'loop_s', 'cpu_s' of simulate_until, 'final': body outputs at the end or None}."""
     log_output_level(CosimLogLevel.WARNING)
-    p = prepared(out_dir)
+    p = prepared(out_dir, replace=replace)
     infos, values = p.checked.infos, start_values(p)
     step_ns = round(STEP * NS)
     execution = CosimExecution.from_step_size(step_ns)

@@ -59,6 +59,10 @@ def _variants(native: Path | None) -> dict:
             "(e) ours, Gauss-Seidel, native C propulsion FMU",
             lambda d: run_ours(d, replace={"propulsion": native}),
         )
+        variants["b_libcosim_native_propulsion"] = (
+            "(b) libcosim, recording every output, native C propulsion FMU",
+            lambda d: run_libcosim(d, replace={"propulsion": native}),
+        )
     return variants
 
 
