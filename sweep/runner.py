@@ -11,7 +11,7 @@ import dataclasses
 import os
 import sys
 import uuid
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
 from orchestrator.errors import UserError
@@ -56,8 +56,8 @@ class Summary:
     planned: int
     skipped: int  # already in the table
     ran: int
-    failed: int = field(default=0)  # of the runs in the table
-    passed: int = field(default=0)
+    failed: int  # of the planned runs
+    passed: int
 
 
 def cores() -> int:
@@ -140,6 +140,10 @@ def run_sweep(scenario: Scenario, options: RunOptions, sweep: SweepOptions) -> S
     prepare(scenario, dataclasses.replace(options, overrides={**options.overrides, **runs[0]}), checked)
     layout = layout_of(scenario, sweep, checked)
     metric = metric_of(layout, sweep.metric)
+    keys = [layout.key(values) for values in runs]
+    if len(set(keys)) < len(keys):
+        twice = next(values for k, values in enumerate(runs) if keys[k] in keys[:k])
+        raise UserError(f"--param: the run {twice} comes twice (a value repeated in a list?)")
     workers = cores() if sweep.workers is None else sweep.workers
     if workers < 1:
         raise UserError(f"--workers {workers}: must be >= 1")
@@ -151,8 +155,8 @@ def run_sweep(scenario: Scenario, options: RunOptions, sweep: SweepOptions) -> S
     done = {layout.key(row): row for row in table.read()}
     todo = [
         (k, values)
-        for k, values in enumerate(runs)
-        if layout.key(values) not in done or (sweep.retry_failed and not done[layout.key(values)]["complete"])
+        for k, (key, values) in enumerate(zip(keys, runs))
+        if key not in done or (sweep.retry_failed and not done[key]["complete"])
     ]
     keep = out / f"{scenario.name}-runs" if sweep.keep_runs else None
     job = Job(uuid.uuid4().hex, scenario, options, layout, sweep.band, keep)
@@ -171,11 +175,9 @@ def run_sweep(scenario: Scenario, options: RunOptions, sweep: SweepOptions) -> S
         finally:
             bar.close()
             table.close()
-    ordered = []
-    for k, values in enumerate(runs):
-        ordered.append({**done[layout.key(values)], "run": k})
-    planned = {layout.key(values) for values in runs}
-    extra = [row for key, row in done.items() if key not in planned]
+    ordered = [{**done[key], "run": k} for k, key in enumerate(keys)]
+    planned = set(keys)
+    extra = [row for key, row in done.items() if key not in planned]  # rows of earlier sweeps
     files = table.write(ordered + extra)
     if options.plot:
         from .figures import draw

@@ -199,6 +199,7 @@ def test_bad_sweeps_are_user_errors_before_any_run(scenario_file, tmp_path, caps
         (["--param", "controller.Kp1=1,2", "--metric", "nope"], "--metric 'nope': not a numeric column"),
         (["--param", "controller.Kp1=1,2", "--settling", "controller.Kp1"], "not a recorded Real output"),
         (["--param", "body.phi0=uniform:0:1"], "random parameters need --samples N"),
+        (["--param", "controller.Kp1=0.3,0.30"], "the run {'controller.Kp1': 0.3} comes twice"),
     ]
     for args, message in cases:
         status = main(["sweep", str(scenario_file), "--out", str(tmp_path), *args])
