@@ -9,7 +9,7 @@ import sys
 from pathlib import Path
 
 import pytest
-from fmus_host import OK, Instance, unpacked
+from fmus_host import OK, Instance
 
 from components.controller import Controller
 from components.propulsion import Propulsion
@@ -152,10 +152,12 @@ def test_the_three_fmus_load_together_each_with_its_own_physics(fmus):
         fmu.initialize()
         assert fmu.step(1e-3) == OK
     for fmu in FMUS:
-        directory = Path(unpacked(fmus[fmu.name])[1]).resolve()
+        # the FMU's own copy of the physics, under its unique package (an extraction of this FMU
+        # version: an earlier load of the same version in this process may have provided it)
         package = next(m for m in sys.modules if m.startswith(f"_quadcosim_{fmu.key}_") and "." not in m)
-        physics = sys.modules[f"{package}.components.parameters"]
-        assert Path(physics.__file__).resolve().is_relative_to(directory)
+        physics = Path(sys.modules[f"{package}.components.parameters"].__file__).resolve()
+        assert physics.parent.parent.name == package and physics.parent.parent.parent.name == "resources"
+        assert not physics.is_relative_to(Path("components").resolve())
     assert (
         Path(sys.modules["components.propulsion"].__file__).resolve().parent == Path("components").resolve()
     )
