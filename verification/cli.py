@@ -11,15 +11,7 @@ import argparse
 import sys
 from pathlib import Path
 
-
-def _positive(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
-    if not value > 0:
-        raise argparse.ArgumentTypeError(f"{text!r} must be > 0")
-    return value
+from orchestrator.cli import _positive  # the same check of --stop as `quadcosim run`
 
 
 def cmd_verify(args) -> int:

@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from orchestrator.errors import RunError, UserError
-from orchestrator.run import Prepared, RunOptions, load_system, run_scenario
+from orchestrator.run import Prepared, RunOptions, RunReport, load_system, run_scenario
 from orchestrator.scenario import Scenario, load_scenario
 
 from .convergence import STATES, fitted_order, max_errors, observed_orders
@@ -34,6 +34,11 @@ GROUPS = {
     "body rates [rad/s]": ("body.p", "body.q", "body.r"),
     "rotor speeds [rad/s]": tuple(f"propulsion.w{i}" for i in range(1, 5)),
 }
+#: A run "ends on the reference" when its rotor speeds end within END_TOLERANCE [rad/s] of the
+#: reference's. Runs that follow the reference end within 1e-4 rad/s; a run caught in a limit
+#: cycle at the voltage clamps (an unstable coupling) ends tens of rad/s off: it has no order.
+AT_STOP = "rotor speeds [rad/s]"
+END_TOLERANCE = 1e-3
 
 
 def reference_inputs(prepared: Prepared) -> tuple[dict, list]:
@@ -45,23 +50,32 @@ def reference_inputs(prepared: Prepared) -> tuple[dict, list]:
     return settings, sorted(by_time.items())
 
 
-def cosimulate(scenario: Scenario, master: str, step: float, stop: float | None, checked=None):
-    """(prepared run, recorded columns) of one co-simulation; RunError when it did not complete."""
+def cosimulate(
+    scenario: Scenario, master: str, step: float | None = None, stop: float | None = None, checked=None
+) -> RunReport:
+    """One co-simulation (files in a temporary folder, then dropped); RunError when it did not complete."""
     with tempfile.TemporaryDirectory() as tmp:
         options = RunOptions(out_dir=Path(tmp), step=step, stop=stop, master=master, plot=False)
         report = run_scenario(scenario, options, checked)
     if not report.outcome.complete:
-        raise RunError(f"{scenario.name} ({master}, h = {step:g} s): {report.outcome.error}")
-    return report.prepared, report.columns
+        raise RunError(f"{scenario.name} ({master}, h = {report.prepared.step:g} s): {report.outcome.error}")
+    return report
 
 
-def reference_for(prepared: Prepared, time) -> dict[str, np.ndarray]:
-    """The monolithic solution on `time` [s]; UserError when the scenario is beyond the reference."""
+def reference_for(
+    prepared: Prepared, time, changes: dict | None = None, variant=None
+) -> dict[str, np.ndarray]:
+    """The monolithic solution on `time` [s], with `time` as a column; UserError when beyond the reference.
+
+    `changes` are settings over the prepared start values; `variant` goes to solve_reference.
+    """
     settings, events = reference_inputs(prepared)
+    settings.update(changes or {})
     try:
-        return solve_reference(settings, time, events)
+        columns = solve_reference(settings, time, events, variant=variant)
     except (SettingError, ValueError) as error:
         raise UserError(f"{prepared.scenario.name}: the reference cannot model it: {error}") from None
+    return {"time": np.asarray(time, dtype=float), **columns}
 
 
 def group_errors(errors: dict[str, float]) -> dict[str, float]:
@@ -81,23 +95,41 @@ class Verification:
     steps: tuple[float, ...]
     errors: dict[str, dict[str, float]]  # master -> state -> max error at `step`
     convergence: dict[str, list[dict[str, float]]]  # master -> per step: state -> max error
-    time: np.ndarray = field(repr=False, default=None)  # grid of `step`
-    histories: dict[str, dict[str, np.ndarray]] = field(repr=False, default_factory=dict)
+    final: dict[str, list[dict[str, float]]]  # master -> per step: state -> |error| at the stop time
+    #: master -> the recorded columns of its run at `step`
+    columns: dict[str, dict[str, np.ndarray]] = field(repr=False, default_factory=dict)
+    reference: dict[str, np.ndarray] = field(repr=False, default_factory=dict)  # on the grid of `step`
+
+    @property
+    def time(self) -> np.ndarray:
+        return self.reference["time"]
+
+    def history(self, master: str, name: str) -> np.ndarray:
+        """Co-simulation minus reference of state `name` at `step` [SI]."""
+        return self.columns[master][name] - self.reference[name]
 
     def group_convergence(self, master: str) -> dict[str, list[float]]:
         """Group -> its error at each step of `steps`."""
         per_step = [group_errors(e) for e in self.convergence[master]]
         return {group: [e[group] for e in per_step] for group in GROUPS}
 
+    def ends_on_reference(self, master: str) -> list[bool]:
+        """Per step: did the run end on the reference (AT_STOP within END_TOLERANCE)?"""
+        return [group_errors(final)[AT_STOP] < END_TOLERANCE for final in self.final[master]]
+
     def orders(self, master: str) -> dict[str, dict]:
-        """Group -> {"successive": orders between successive steps, "fitted": least-squares order}."""
-        return {
-            group: {
+        """Group -> orders: "successive" between successive steps, "fitted" by least squares over
+        every step, "fitted_ended" over the steps whose runs end on the reference."""
+        ended = self.ends_on_reference(master)
+        result = {}
+        for group, errors in self.group_convergence(master).items():
+            kept = [(h, e) for h, e, ok in zip(self.steps, errors, ended) if ok]
+            result[group] = {
                 "successive": observed_orders(self.steps, errors),
                 "fitted": fitted_order(self.steps, errors),
+                "fitted_ended": fitted_order(*zip(*kept)) if len(kept) >= 2 else float("nan"),
             }
-            for group, errors in self.group_convergence(master).items()
-        }
+        return result
 
     def as_dict(self) -> dict:
         return {
@@ -112,6 +144,7 @@ class Verification:
                     "steps": list(self.steps),
                     "max_errors": self.convergence[master],
                     "group_errors": self.group_convergence(master),
+                    "final_errors": self.final[master],
                     "orders": self.orders(master),
                 }
                 for master in self.masters
@@ -132,48 +165,58 @@ def verify(
     checked = load_system(RunOptions())
     grid = sorted(set(steps) | {step}, reverse=True)
     references: dict[float, dict] = {}
-    errors, convergence, histories = {}, {}, {}
-    time = None
+    errors, convergence, final, runs = {}, {}, {}, {}
     for master in masters:
-        by_step = {}
+        by_step, at_stop = {}, {}
         for h in grid:
-            prepared, columns = cosimulate(scenario, master, h, stop, checked)
+            run = cosimulate(scenario, master, h, stop, checked)
             if h not in references:
-                references[h] = reference_for(prepared, columns["time"])
-            reference = references[h]
-            by_step[h] = max_errors(columns, reference)
+                references[h] = reference_for(run.prepared, run.columns["time"])
+            by_step[h] = max_errors(run.columns, references[h])
+            at_stop[h] = {n: float(abs(run.columns[n][-1] - references[h][n][-1])) for n in STATES}
             if h == step:
-                time = columns["time"]
-                histories[master] = {n: columns[n] - reference[n] for n in STATES}
+                runs[master] = run.columns
         errors[master] = by_step[step]
         convergence[master] = [by_step[h] for h in steps]
+        final[master] = [at_stop[h] for h in steps]
+    reference = references[step]
     return Verification(
         scenario.name,
         scenario.description,
-        float(time[-1]),
+        float(reference["time"][-1]),
         step,
         tuple(masters),
         tuple(steps),
         errors,
         convergence,
-        time,
-        histories,
+        final,
+        runs,
+        reference,
     )
 
 
 def _order(value) -> str:
-    return "" if value is None or not np.isfinite(value) else f"{value:.2f}"
+    return "" if value is None or not np.isfinite(value) else f"{value:.3f}"
 
 
-def markdown_table(header: list[str], rows: list[list[str]]) -> str:
-    """A GitHub pipe table: first column left-aligned, the others right (readable as plain text too)."""
+def markdown_table(header: list[str], rows: list[list[str]], left: int = 1) -> str:
+    """A GitHub pipe table: the first `left` columns left-aligned, the others right (plain text too)."""
     widths = [max(len(str(c)) for c in column) for column in zip(header, *rows)]
 
     def line(cells) -> str:
-        first = f"{cells[0]:<{widths[0]}}"
-        return "| " + " | ".join([first] + [f"{c:>{w}}" for c, w in zip(cells[1:], widths[1:])]) + " |"
+        return (
+            "| "
+            + " | ".join(
+                f"{c:<{w}}" if k < left else f"{c:>{w}}" for k, (c, w) in enumerate(zip(cells, widths))
+            )
+            + " |"
+        )
 
-    rule = "|:" + "-" * (widths[0] + 1) + "|" + "|".join("-" * (w + 1) + ":" for w in widths[1:]) + "|"
+    rule = (
+        "|"
+        + "|".join(":" + "-" * (w + 1) if k < left else "-" * (w + 1) + ":" for k, w in enumerate(widths))
+        + "|"
+    )
     return "\n".join([line(header), rule] + [line(r) for r in rows])
 
 
@@ -184,16 +227,19 @@ def error_table(v: Verification) -> str:
 
 
 def convergence_table(v: Verification, master: str) -> str:
-    """Group errors at every step with the observed orders, then the fitted order."""
+    """Group errors at every step with the observed orders, and AT_STOP's error at the stop time; then
+    the order fitted over all steps and over the steps whose runs end on the reference."""
     groups = v.group_convergence(master)
     orders = v.orders(master)
-    header = ["h [ms]"] + [c for g in GROUPS for c in (g, "order")]
+    header = ["h [ms]"] + [c for g in GROUPS for c in (g, "order")] + [f"{AT_STOP.split(' [')[0]} at stop"]
     rows = [
         [f"{h * 1e3:g}"]
         + [c for g in GROUPS for c in (f"{groups[g][k]:.3e}", _order(orders[g]["successive"][k]))]
+        + [f"{group_errors(v.final[master][k])[AT_STOP]:.1e}"]
         for k, h in enumerate(v.steps)
     ]
-    rows.append(["fitted"] + [c for g in GROUPS for c in ("", _order(orders[g]["fitted"]))])
+    for label, key in (("fitted, all", "fitted"), ("fitted, ended", "fitted_ended")):
+        rows.append([label] + [c for g in GROUPS for c in ("", _order(orders[g][key]))] + [""])
     return markdown_table(header, rows)
 
 
@@ -230,7 +276,7 @@ def plot_errors(v: Verification, path: Path, dpi: int = 80) -> None:
     for ax, (group, names) in zip(axes.flat, GROUPS.items()):
         for k, name in enumerate(names):
             for master in v.masters:
-                t, error = _envelope(v.time, v.histories[master][name])
+                t, error = _envelope(v.time, v.history(master, name))
                 ax.semilogy(
                     t,
                     np.maximum(error, 1e-16),
