@@ -53,9 +53,10 @@ def run_no_fmi(out_dir) -> dict:
     s = state_from_euler(*(body_v.get(name, 0.0) for name in STATE))
     w = tuple(prop_v.get(f"w{i}_0", 0.0) for i in range(1, 5))
     models = motors.initial_models(w, int(p.checked.infos["propulsion"].variables["phase"].start))
-    phi, theta, psi = euler_angles(s)
+    angles = euler_angles(s)
+    rates = euler_rates(s, angles)
+    phi, theta, psi = angles
     psi = unwrap(psi, body_v.get("psi0", 0.0))
-    rates = euler_rates(s)
     h = STEP
     outputs, select, advance, step = law.outputs, motors.select, motors.advance, body.advance
     began, cpu = perf_counter(), process_time()
@@ -65,9 +66,10 @@ def run_no_fmi(out_dir) -> dict:
         w_new = advance(w, out[:4], K, a, h, V_max)
         s = step(s, w_new, h, w_prev=w)
         w = w_new
-        phi, theta, psi_new = euler_angles(s)
+        angles = euler_angles(s)
+        rates = euler_rates(s, angles)
+        phi, theta, psi_new = angles
         psi = unwrap(psi_new, psi)
-        rates = euler_rates(s)
     loop, cpu = perf_counter() - began, process_time() - cpu
     final = dict(zip(("x", "y", "z", "vx", "vy", "vz"), s[:6]))
     final.update(phi=phi, theta=theta, psi=psi, p=s[10], q=s[11], r=s[12])

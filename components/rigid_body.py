@@ -49,9 +49,12 @@ def euler_angles(s: State) -> tuple[float, float, float]:
     return phi, theta, psi
 
 
-def euler_rates(s: State) -> tuple[float, float, float]:
-    """Euler angle rates (phi_dot, theta_dot, psi_dot) [rad/s] from the body rates (Eq. 22)."""
-    phi, theta, _ = euler_angles(s)
+def euler_rates(s: State, angles: tuple[float, float, float] | None = None) -> tuple[float, float, float]:
+    """Euler angle rates (phi_dot, theta_dot, psi_dot) [rad/s] from the body rates (Eq. 22).
+
+    `angles` are euler_angles(s), when the caller has them already.
+    """
+    phi, theta, _ = euler_angles(s) if angles is None else angles
     p, q, r = s[10], s[11], s[12]
     sp, cp = math.sin(phi), math.cos(phi)
     ct = math.cos(theta)

@@ -114,9 +114,10 @@ class RigidBody(SlaveBase):
         self.body = Body(params, self.rotor_reaction, self.max_substep, self.ground)
 
     def _outputs(self, s, w, psi_prev: float) -> None:
-        phi, theta, psi = euler_angles(s)
+        angles = euler_angles(s)
+        rates = euler_rates(s, angles)
+        phi, theta, psi = angles
         psi = unwrap(psi, psi_prev)
-        rates = euler_rates(s)
         torque = self.body.gyro_torque(s, w)
         self.x, self.y, self.z, self.vx, self.vy, self.vz = s[:6]
         self.phi, self.theta, self.psi = phi, theta, psi

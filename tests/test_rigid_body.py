@@ -210,6 +210,7 @@ def test_euler_rates_follow_eq_22():
         (math.sin(phi) * q + math.cos(phi) * r) / math.cos(theta),
     )
     assert euler_rates(s) == pytest.approx(expected, abs=1e-14)
+    assert euler_rates(s, euler_angles(s)) == euler_rates(s)  # the angles given are the same
 
 
 def test_rotor_reaction_conserves_z_momentum_across_a_speed_change(params):
