@@ -58,10 +58,11 @@ def table(results: dict) -> str:
     per_fmu = results["per_fmu_us_per_step"]
     names = list(per_fmu)
     rows = [(i, *(f"{per_fmu[n][i]:.1f}" for n in names)) for i in per_fmu[names[0]]]
-    own = (variants[n]["wall_us_per_step"] - sum(per_fmu[n].values()) for n in names)
-    rows.append(("the master's own work: wall time of the loop - FMU calls", *(f"{x:.1f}" for x in own)))
+    rows.append(("the loop", *(f"{variants[n]['wall_us_per_step']:.1f}" for n in names)))
     header = tuple(SHORT.get(n, n) for n in names)
     lines += [""] + _rows(("inside the FMU calls [wall us per step]", *header), rows)
+    own = a - variants["c_fmi_floor"]["us_per_step"]
+    lines += ["", f"The master's own work, (a) Gauss-Seidel - (c): {own:.1f} us CPU per step."]
     calls = results["fmi_calls_of_a_step"]
     lines += [""] + _rows(
         ("the FMI calls of one step, in order", "values", "median us"),
