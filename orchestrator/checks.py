@@ -48,7 +48,7 @@ class Check:
     def parse(cls, table: dict, where: str) -> Check:
         """A check from its TOML table; UserError naming `where` (file, line) and the key."""
         kind = table.get("kind")
-        if kind not in KINDS:
+        if not isinstance(kind, str) or kind not in KINDS:
             raise UserError(f"{where}: check kind {kind!r}: expected one of {', '.join(KINDS)}")
         required, optional = KINDS[kind]
         if not isinstance(table.get("variable"), str):

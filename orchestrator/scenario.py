@@ -198,7 +198,7 @@ def parse_scenario(table: dict, path: Path, source: str = "") -> Scenario:
     atol = _number(table.get("atol", 1e-6), f"{_where(path, source, 'atol')}: atol", positive=True)
     trim = table.get("trim")
     if trim is not None:
-        if trim not in PHASE_BY_NAME:
+        if not isinstance(trim, str) or trim not in PHASE_BY_NAME:
             raise UserError(
                 f"{_where(path, source, 'trim')}: trim {trim!r}: expected a movement phase "
                 f"({', '.join(PHASE_BY_NAME)})"

@@ -13,6 +13,7 @@ member is checked: `..`, absolute paths and symbolic links are refused.
 from __future__ import annotations
 
 import datetime
+import math
 import zipfile
 from pathlib import Path, PurePosixPath
 from urllib.parse import unquote, urlparse
@@ -165,13 +166,30 @@ def write_ssp(checked: CheckedSystem, path: str | Path, ssv_files: bool = False)
 # -- reading ------------------------------------------------------------------------------------
 def _relative_member(uri: str, where: str) -> str:
     """The archive member a relative URI names; UserError for absolute, escaping or remote URIs."""
-    parsed = urlparse(uri)
+    try:
+        parsed = urlparse(uri)
+    except ValueError as error:  # e.g. an unclosed [ of an IPv6 host
+        raise UserError(f"{where}: source {uri!r} is not a URI: {error}") from None
     if parsed.scheme or parsed.netloc:
         raise UserError(f"{where}: source {uri!r} is not a relative URI inside the archive")
     parts = PurePosixPath(unquote(parsed.path)).parts
     if not parts or parts[0] == "/" or ".." in parts:
         raise UserError(f"{where}: source {uri!r} leaves the archive's folder")
     return "/".join(p for p in parts if p != ".")
+
+
+_LINEAR = (("factor", "1.0"), ("offset", "0.0"))
+
+
+def _finite(text: str, where: str) -> float:
+    """The finite number `text` (an xs:double attribute); UserError naming `where` otherwise."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise UserError(f"{where} = {text!r} is not a number") from None
+    if not math.isfinite(value):
+        raise UserError(f"{where} = {text!r} is not finite")
+    return value
 
 
 def _parse_value(element: ET.Element, where: str):
@@ -308,7 +326,7 @@ def read_ssp(path: str | Path) -> System:
         for t in transformations:
             if t.tag != _q(SSC, "LinearTransformation"):
                 raise UserError(f"{where}: connection {label}: {t.tag.rsplit('}', 1)[-1]} is not supported")
-            factor, offset = float(t.get("factor", "1.0")), float(t.get("offset", "0.0"))
+            factor, offset = (_finite(t.get(k, d), f"{where}: connection {label}: {k}") for k, d in _LINEAR)
         source, target = Endpoint(*start), Endpoint(*end)
         start_var = read_fmu(instances[source.instance]).variables.get(source.variable)
         if start_var is not None and start_var.causality == "input":  # SSP: start/end are not a direction
