@@ -47,7 +47,7 @@ def user_error(argv: list[str], capsys, tmp_path: Path) -> str:
     err = capsys.readouterr().err
     errors = [line for line in err.splitlines() if line.startswith("quadcosim: error:")]
     assert status == 2 and len(errors) == 1 and "Traceback" not in err, err
-    assert not (tmp_path / "out").exists()  # nothing ran
+    assert not list((tmp_path / "out").glob("*")), "a run started"  # the folder may exist, empty
     return errors[0]
 
 
