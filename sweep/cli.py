@@ -41,6 +41,11 @@ def add_sweep_parser(subparsers) -> argparse.ArgumentParser:
     )
     p.add_argument("scenario", metavar="NAME-or-FILE")
     _run_options(p)
+    for action in p._actions:  # the options of `run`, said of a sweep where they differ
+        if action.dest == "out":
+            action.help = "folder for NAME-sweep.csv, .parquet, .png (default results)"
+        elif action.dest == "no_plot":
+            action.help = "do not write the sweep's figure"
     p.add_argument(
         "--param",
         action="append",
