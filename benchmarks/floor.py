@@ -92,10 +92,6 @@ class Floor:
         values = start_values(p)
         self.instances = {name: Instance(name, info, values[name]) for name, info in p.checked.infos.items()}
         ctrl, prop, body = (self.instances[name] for name in ("controller", "propulsion", "body"))
-        for i in self.instances.values():
-            i.fmu.enterInitializationMode()
-        for i in self.instances.values():
-            i.fmu.exitInitializationMode()
         self.body_names = ATTITUDE + tuple(v.name for v in body.info.outputs if v.name not in ATTITUDE)
         n_b = len(self.body_names)
         self.b_out = b_out = (fmi2Real * n_b)()
@@ -120,8 +116,18 @@ class Floor:
             ("controller", "fmi2GetReal", C.fmi2GetReal, (cc, ctrl.refs(V + U), 8, c_out)),
             ("controller", "fmi2GetInteger", C.fmi2GetInteger, (cc, ctrl.refs(("phase",)), 1, c_phase)),
         )
-        # a consistent start, as the master's initialize(): every output, then the controller's
-        for _, _, fn, args in (self.calls[8], self.calls[4], self.calls[5], *self.calls[9:]):
+        outputs = (self.calls[8], self.calls[4], self.calls[5], self.calls[10], self.calls[11])
+        in_order = (*self.calls[9:], *self.calls[1:3], *self.calls[4:7], self.calls[8])  # set, get
+        # as the master's Execution: in initialization mode every output, then the values through
+        # the connections once per instance in stepping order; after it, every output and the
+        # controller's (algorithm.initialize)
+        for i in self.instances.values():
+            i.fmu.enterInitializationMode()
+        for _, _, fn, args in (*outputs, *in_order * len(self.instances)):
+            fn(*args)
+        for i in self.instances.values():
+            i.fmu.exitInitializationMode()
+        for _, _, fn, args in (*outputs, *self.calls[9:]):
             fn(*args)
 
     def run(self) -> dict:
