@@ -6,7 +6,8 @@ built FMU with one thing wrong) show that the orchestrator refuses exactly that 
   - `without_model_description`, `model_description_only(FMI1 | FMI3 | MODEL_EXCHANGE_ONLY)`;
   - `with_member(..., escape)` for the archive escapes of `ESCAPES`: a `../` path, an absolute
     path, a symbolic link and a file written through it;
-  - `ssp_with_ssd`: an SSP archive whose SystemStructure.ssd is replaced by the given text.
+  - `ssp_with_ssd`: an SSP archive whose SystemStructure.ssd is replaced by the given text;
+  - `hollow`: an FMU the checks accept that holds nothing to run (for fast parser fuzzing).
 """
 
 from __future__ import annotations
@@ -119,6 +120,16 @@ def _symlink(name: str, target: Path) -> tuple[zipfile.ZipInfo, str]:
     info = zipfile.ZipInfo(name)
     info.external_attr = 0o120777 << 16  # S_IFLNK | 0777, as `zip --symlinks` writes it
     return info, str(target)
+
+
+def hollow(source: Path, path: Path) -> Path:
+    """A copy of the FMU `source` with only its modelDescription.xml and empty binaries: the
+    checks of a system accept it (they read no binary), nothing can run it. Small and fast."""
+    with zipfile.ZipFile(source) as zf, zipfile.ZipFile(path, "w") as out:
+        for info in zf.infolist():
+            if info.filename == "modelDescription.xml" or info.filename.startswith("binaries/"):
+                out.writestr(info.filename, zf.read(info) if info.filename.endswith(".xml") else b"")
+    return path
 
 
 def with_member(source: Path, path: Path, escape: str, root: Path) -> Path:
