@@ -172,6 +172,14 @@ def run_sweep(scenario: Scenario, options: RunOptions, sweep: SweepOptions) -> S
                 table.append(row)
                 done[layout.key(row)] = row
                 bar.update(row)
+        except KeyboardInterrupt:
+            kept = sum(key in done for key in keys)
+            print(
+                f"quadcosim: sweep interrupted: {kept} of {len(runs)} runs are kept in {table.path}; "
+                "the same command runs the rest",
+                file=sys.stderr,
+            )
+            raise
         finally:
             bar.close()
             table.close()
