@@ -115,9 +115,9 @@ def run(job: Job, index: int, values: dict[str, object]) -> dict:
             row.update(measure(report, job.layout, job.band))
     except Exception as error:  # noqa: BLE001 - a failed run is a row, never a lost sweep
         row["error"] = f"{type(error).__name__}: {error}" if not str(error) else str(error)
+        row["wall_time_s"] = perf_counter() - began
     if _interrupted.is_set():
         raise KeyboardInterrupt
-        row["wall_time_s"] = perf_counter() - began
     return row
 
 
