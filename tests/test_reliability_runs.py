@@ -205,6 +205,27 @@ def test_ctrl_c_during_a_run_keeps_the_partial_results_and_says_so(tmp_path):
     no_leftovers(tmp_path)
 
 
+def test_ctrl_c_during_a_sweep_keeps_the_finished_runs_and_says_so(tmp_path):
+    out_dir = tmp_path / "out"
+    args = ["sweep", "hover", "--stop", "1", "--workers", "2", "--no-plot", "--out", str(out_dir)]
+    run = quadcosim([*args, "--param", "controller.Kp1=0.2:0.6:24"], tmp_path)
+    table = out_dir / "hover-sweep.csv"
+    deadline = time.monotonic() + 120
+    while not (table.is_file() and len(table.read_text().splitlines()) >= 3):  # two runs are in
+        assert run.poll() is None, run.communicate()
+        assert time.monotonic() < deadline, "the sweep did not start"
+        time.sleep(0.05)
+    os.killpg(run.pid, signal.SIGINT)
+    out, err = run.communicate(timeout=120)
+    assert run.returncode == 130, (out, err)
+    assert "Traceback" not in err
+    rows = table.read_text().splitlines()[1:]
+    said = [line for line in err.splitlines() if "sweep interrupted" in line]
+    assert len(said) == 1 and f"{len(rows)} of 24 runs are kept in {table}" in said[0], err
+    assert 2 <= len(rows) < 24
+    no_leftovers(tmp_path)  # each run's temporary folder is gone with it
+
+
 # ----------------------------------------------------------------------- long runs
 class Memory(Observer):
     """RSS [KiB] every `every` communication points."""
