@@ -7,6 +7,7 @@ issue's: 1,000,000 steps and 1,000 instantiate/free cycles of each FMU.
 
 from __future__ import annotations
 
+import ctypes
 import gc
 import json
 import os
@@ -34,14 +35,36 @@ from orchestrator.system import Connection, Endpoint, check_system, default_syst
 FULL = os.environ.get("QUADCOSIM_FULL") == "1"
 LONG_STEPS = 1_000_000 if FULL else 30_000
 CYCLES = 1_000 if FULL else 150
-#: What pythonfmu 0.7.0 itself keeps per fmi2Instantiate: it re-executes the slave script and
-#: the previous class, its functions and their code stay alive (13-19 KiB for these FMUs).
-PYTHONFMU_KIB_PER_INSTANTIATE = 32
+#: What pythonfmu 0.7.0 itself keeps per fmi2Instantiate, at most: it re-executes the slave
+#: script and the previous class, its functions and their code stay alive (measured: 95-150
+#: Python blocks and 4-6 kB of malloc per instance for these FMUs, 13-19 KiB of RSS).
+PYTHONFMU_LEAK = (16 * 1024, 250)  # (malloc bytes, Python blocks) per instantiate
 
 
-def rss_kib() -> int:
-    with open("/proc/self/status") as status:
-        return next(int(line.split()[1]) for line in status if line.startswith("VmRSS:"))
+class MallInfo2(ctypes.Structure):
+    _fields_ = [
+        (name, ctypes.c_size_t)
+        for name in ("arena", "ordblks", "smblks", "hblks", "hblkhd", "usmblks", "fsmblks", "uordblks")
+        + ("fordblks", "keepcost")
+    ]
+
+
+def in_use() -> tuple[int, int]:
+    """(bytes malloc has handed out and not got back, blocks Python's allocator has handed out).
+
+    Exact counts, unlike the RSS, which stays flat while a leak fills memory freed before (a test
+    process has plenty of that).
+    """
+    gc.collect()
+    libc = ctypes.CDLL(None)
+    libc.mallinfo2.restype = MallInfo2
+    info = libc.mallinfo2()
+    return info.uordblks + info.hblkhd, sys.getallocatedblocks()
+
+
+def growth(before: tuple[int, int]) -> tuple[int, int]:
+    now = in_use()
+    return now[0] - before[0], now[1] - before[1]
 
 
 def live_slave_objects() -> int:
@@ -228,7 +251,7 @@ def test_ctrl_c_during_a_sweep_keeps_the_finished_runs_and_says_so(tmp_path):
 
 # ----------------------------------------------------------------------- long runs
 class Memory(Observer):
-    """RSS [KiB] every `every` communication points."""
+    """`in_use()` every `every` communication points."""
 
     def __init__(self, every: int):
         self.every, self.n, self.samples = every, 0, []
@@ -236,11 +259,12 @@ class Memory(Observer):
     def observe(self, t: float) -> None:
         self.n += 1
         if self.n % self.every == 0:
-            self.samples.append(rss_kib())
+            self.samples.append(in_use())
 
 
 def test_a_long_run_has_flat_memory(tmp_path):
-    """LONG_STEPS steps of the quadrotor, every output recorded; RSS after the first fifth is flat."""
+    """LONG_STEPS steps of the quadrotor, every output recorded: after the first fifth, no memory
+    is taken for good (a leak of one Python object every 25 steps shows in CI, every 800 in full)."""
     checked = check_system(default_system())
     step = 1e-3
     memory = Memory(LONG_STEPS // 10)
@@ -250,9 +274,9 @@ def test_a_long_run_has_flat_memory(tmp_path):
     assert outcome.complete and outcome.steps == LONG_STEPS, outcome.error
     with open(tmp_path / "long.csv") as f:
         assert sum(1 for _ in f) == 1 + LONG_STEPS + 1
-    grown = memory.samples[-1] - memory.samples[1]
-    # 2 MiB over 0.8 LONG_STEPS: a leak of ~90 bytes per step in CI, ~3 in the full run, shows
-    assert grown < 2048, f"RSS grew by {grown} KiB over {0.8 * LONG_STEPS:.0f} steps: {memory.samples}"
+    (first_bytes, first_blocks), (last_bytes, last_blocks) = memory.samples[1], memory.samples[-1]
+    grown = (last_bytes - first_bytes, last_blocks - first_blocks)
+    assert grown[0] < 256 * 1024 and grown[1] < 1000, f"{grown} over {0.8 * LONG_STEPS:.0f} steps"
 
 
 # ------------------------------------------------------------ instantiate/free cycles
@@ -280,29 +304,29 @@ def test_instantiate_free_cycles_leave_nothing_behind(fmus, model, tmp_path, mon
     (tmp_path / "tmp").mkdir()
     info = read_fmu(fmus[model])
     cycles(info, 20)  # warm up: allocator pools, the extraction, ctypes prototypes
-    before, objects = rss_kib(), live_slave_objects()
+    objects, before = live_slave_objects(), in_use()
     cycles(info, CYCLES)
-    grown = rss_kib() - before
+    grown = growth(before)
     assert live_slave_objects() == objects == 0
     assert not list((tmp_path / "tmp").iterdir())
     assert [p.name for p in (tmp_path / "cache" / "fmus").iterdir()] == [info.sha256]
-    bound = 1024 if model == "PropulsionNative" else PYTHONFMU_KIB_PER_INSTANTIATE * CYCLES
-    assert grown < bound, f"RSS grew by {grown} KiB over {CYCLES} cycles"
+    per_cycle = (64 * 1024 / CYCLES, 1) if model == "PropulsionNative" else PYTHONFMU_LEAK
+    assert grown[0] < per_cycle[0] * CYCLES and grown[1] < per_cycle[1] * CYCLES, grown
 
 
 @pytest.mark.xfail(
     strict=True,
     reason="pythonfmu 0.7.0 re-executes the slave script at every fmi2Instantiate and keeps the old "
-    "class alive (13-19 KiB per instance); remove this mark when it no longer does",
+    "class alive (95-150 Python blocks, 13-19 KiB per instance); remove this mark when it no longer does",
 )
 @pytest.mark.parametrize("model", FMUS)
 def test_instantiate_free_cycles_of_a_pythonfmu_fmu_have_flat_memory(fmus, model):
     info = read_fmu(fmus[model])
     cycles(info, 20)
-    before = rss_kib()
+    before = in_use()
     cycles(info, CYCLES)
-    grown = rss_kib() - before
-    assert grown < 1024, f"RSS grew by {grown} KiB over {CYCLES} cycles"
+    grown = growth(before)
+    assert grown[0] < 64 * 1024 and grown[1] < CYCLES, f"{grown} over {CYCLES} cycles"
 
 
 @pytest.mark.parametrize("model", FMUS)
@@ -322,9 +346,9 @@ def test_reset_cycles_of_a_pythonfmu_fmu_have_flat_memory(fmus, model):
             slave.get_outputs()
             slave.terminate()
 
-    cycle(500)  # warm up: the allocator's pools settle after a few hundred cycles
-    before = rss_kib()
-    cycle(max(CYCLES, 500))
-    grown = rss_kib() - before
+    cycle(500)  # warm up: Python's caches fill over the first few hundred (625, 105, 30, 7, 5 blocks)
+    before = in_use()
+    cycle(CYCLES)
+    grown = growth(before)
     slave.free()
-    assert grown < 1024, f"RSS grew by {grown} KiB over {max(CYCLES, 500)} resets"
+    assert grown[0] < 64 * 1024 and grown[1] < CYCLES / 2, f"{grown} over {CYCLES} resets"
