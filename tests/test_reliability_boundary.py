@@ -15,24 +15,20 @@ from __future__ import annotations
 import json
 import math
 
+import faults
 import pytest
 from fmpy.fmi1 import FMICallException
 from fmus_host import DISCARD, OK, Instance
 
-from fmus.build import ensure_built
-from fmus.native.build import build_native
 from orchestrator.cli import main
 
 NAN, INF = math.nan, math.inf
 ERROR = 3
-PYTHONFMU = ("Propulsion", "RigidBody", "Controller")
 
 
 @pytest.fixture(scope="module")
 def fmus(tmp_path_factory):
-    built = dict(ensure_built())
-    built["PropulsionNative"] = build_native(tmp_path_factory.mktemp("native"))
-    return built
+    return faults.all_fmus(tmp_path_factory.mktemp("native"))
 
 
 def status(call) -> int:
@@ -102,7 +98,7 @@ def refusal(fmu: Instance, name: str, bad, native: bool, running: bool) -> str |
     return None if named(fmu, name, bad) else f"no message names {name} = {bad!r}: {fmu.messages}"
 
 
-@pytest.mark.parametrize("model", [*PYTHONFMU, "PropulsionNative"])
+@pytest.mark.parametrize("model", [*faults.PYTHONFMU, "PropulsionNative"])
 def test_every_input_and_parameter_refuses_nan_inf_and_out_of_range(fmus, model):
     """One instance per variable, reset (fmi2Reset) after each value."""
     native = model == "PropulsionNative"
@@ -153,7 +149,7 @@ STEPS = {  # name: (step size, offset of the communication point from the FMU's 
 }
 
 
-@pytest.mark.parametrize("model", [*PYTHONFMU, "PropulsionNative"])
+@pytest.mark.parametrize("model", [*faults.PYTHONFMU, "PropulsionNative"])
 @pytest.mark.parametrize("case", STEPS)
 def test_a_bad_step_or_communication_point_is_refused(fmus, model, case):
     h, offset = STEPS[case]
@@ -203,7 +199,7 @@ WRONG_STATE = {
 }
 
 
-@pytest.mark.parametrize("model", [*PYTHONFMU, "PropulsionNative"])
+@pytest.mark.parametrize("model", [*faults.PYTHONFMU, "PropulsionNative"])
 @pytest.mark.parametrize("what", WRONG_STATE)
 def test_a_call_in_the_wrong_state_is_refused_with_a_message(fmus, model, what):
     prepare, call = WRONG_STATE[what]

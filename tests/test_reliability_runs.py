@@ -17,12 +17,11 @@ import sys
 import time
 from pathlib import Path
 
+import faults
 import numpy as np
 import pytest
 from orchestrator_support import build_lag
 
-from fmus.build import ensure_built
-from fmus.native.build import build_native
 from orchestrator.algorithm import FixedStep
 from orchestrator.execution import Execution, Instances
 from orchestrator.fmu import read_fmu
@@ -73,18 +72,13 @@ def live_slave_objects() -> int:
     return sum(
         1
         for o in gc.get_objects()
-        if type(o).__name__ in FMUS and str(type(o).__module__).startswith("quadcosim_")
+        if type(o).__name__ in faults.PYTHONFMU and str(type(o).__module__).startswith("quadcosim_")
     )
-
-
-FMUS = ("Propulsion", "RigidBody", "Controller")
 
 
 @pytest.fixture(scope="module")
 def fmus(tmp_path_factory):
-    built = dict(ensure_built())
-    built["PropulsionNative"] = build_native(tmp_path_factory.mktemp("native"))
-    return built
+    return faults.all_fmus(tmp_path_factory.mktemp("native"))
 
 
 @pytest.fixture(scope="module")
@@ -294,7 +288,7 @@ def cycles(info, n: int) -> None:
         instances.release(slave)
 
 
-@pytest.mark.parametrize("model", [*FMUS, "PropulsionNative"])
+@pytest.mark.parametrize("model", [*faults.PYTHONFMU, "PropulsionNative"])
 def test_instantiate_free_cycles_leave_nothing_behind(fmus, model, tmp_path, monkeypatch):
     """CYCLES cycles: no temporary files, one extraction, no instance left, bounded memory."""
     import tempfile
@@ -319,7 +313,7 @@ def test_instantiate_free_cycles_leave_nothing_behind(fmus, model, tmp_path, mon
     reason="pythonfmu 0.7.0 re-executes the slave script at every fmi2Instantiate and keeps the old "
     "class alive (95-150 Python blocks, 13-19 KiB per instance); remove this mark when it no longer does",
 )
-@pytest.mark.parametrize("model", FMUS)
+@pytest.mark.parametrize("model", faults.PYTHONFMU)
 def test_instantiate_free_cycles_of_a_pythonfmu_fmu_have_flat_memory(fmus, model):
     info = read_fmu(fmus[model])
     cycles(info, 20)
@@ -329,7 +323,7 @@ def test_instantiate_free_cycles_of_a_pythonfmu_fmu_have_flat_memory(fmus, model
     assert grown[0] < 64 * 1024 and grown[1] < CYCLES, f"{grown} over {CYCLES} cycles"
 
 
-@pytest.mark.parametrize("model", FMUS)
+@pytest.mark.parametrize("model", faults.PYTHONFMU)
 def test_reset_cycles_of_a_pythonfmu_fmu_have_flat_memory(fmus, model):
     """What a sweep does between runs (sweep/worker.py): fmi2Reset, not a new instance."""
     info = read_fmu(fmus[model])

@@ -16,6 +16,18 @@ import shutil
 import zipfile
 from pathlib import Path
 
+#: The pythonfmu FMUs, by their names in fmus.build.ensure_built().
+PYTHONFMU = ("Propulsion", "RigidBody", "Controller")
+
+
+def all_fmus(folder: Path) -> dict[str, Path]:
+    """The three pythonfmu FMUs (rebuilt where stale) and PropulsionNative, built into `folder`."""
+    from fmus.build import ensure_built
+    from fmus.native.build import build_native
+
+    return {**ensure_built(), "PropulsionNative": build_native(folder)}
+
+
 #: A well-formed FMI 1.0 co-simulation modelDescription.
 FMI1 = """<?xml version="1.0" encoding="UTF-8"?>
 <fmiModelDescription fmiVersion="1.0" modelName="Old" modelIdentifier="Old"
