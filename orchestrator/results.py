@@ -46,7 +46,7 @@ def load_csv(path: str | Path) -> dict[str, np.ndarray]:
     path = Path(path)
     with open(path) as f:
         header = f.readline().strip().split(",")
+        if not f.readline():  # the header alone: the run failed before its first point
+            return {name: np.zeros(0) for name in header}
     data = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
-    if data.size == 0:
-        data = np.zeros((0, len(header)))
     return {name: data[:, k] for k, name in enumerate(header)}
