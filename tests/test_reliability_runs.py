@@ -153,11 +153,25 @@ def test_a_failing_fmu_keeps_the_results_up_to_the_last_good_step(fmus, faulty, 
     assert live_slave_objects() == before
 
 
+_SPAWNED: list[subprocess.Popen] = []
+
+
+@pytest.fixture(autouse=True)
+def _kill_leftover_processes():
+    """A test that fails before its command ends must not leave it running (some run for an hour)."""
+    yield
+    while _SPAWNED:
+        run = _SPAWNED.pop()
+        if run.poll() is None:
+            os.killpg(run.pid, signal.SIGKILL)
+            run.communicate()
+
+
 def quadcosim(args: list[str], tmp_path: Path, **popen) -> subprocess.Popen:
     """`quadcosim ARGS` in a new process group, with its own TMPDIR and extraction cache."""
     (tmp_path / "tmp").mkdir(exist_ok=True)
     env = {**os.environ, "TMPDIR": str(tmp_path / "tmp"), "QUADCOSIM_CACHE": str(tmp_path / "cache")}
-    return subprocess.Popen(
+    run = subprocess.Popen(
         [sys.executable, "-m", "orchestrator.cli", *args],
         env=env,
         stdout=subprocess.PIPE,
@@ -166,6 +180,8 @@ def quadcosim(args: list[str], tmp_path: Path, **popen) -> subprocess.Popen:
         start_new_session=True,  # Ctrl-C goes to a terminal's process group: so does our SIGINT
         **popen,
     )
+    _SPAWNED.append(run)
+    return run
 
 
 def no_leftovers(tmp_path: Path) -> None:
