@@ -8,6 +8,7 @@ are written anyway), 2 for a user mistake (one line per problem on stderr, never
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from pathlib import Path
 
@@ -323,7 +324,7 @@ COMMANDS = {
 }
 
 
-def main(argv: list[str] | None = None) -> int:
+def _command(argv: list[str] | None) -> int:
     args = build_parser().parse_args(argv)
     try:
         return COMMANDS[args.command](args)
@@ -334,6 +335,17 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("quadcosim: interrupted", file=sys.stderr)
         return 130
+
+
+def main(argv: list[str] | None = None) -> int:
+    """The `quadcosim` command; its exit status."""
+    status = _command(argv)
+    slave = sys.modules.get(f"{__package__}.slave")  # loaded only if an FMU was
+    if argv is None and slave is not None and slave.any_fatal():  # the console script: skip teardown
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(status)
+    return status
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -64,6 +64,19 @@ _GETTER = {
 #: Extraction folders of FMUs that answered fmi2Fatal, and the abandoned instances of them.
 _FATAL: set[str] = set()
 _ABANDONED: list = []
+
+
+def any_fatal() -> bool:
+    """True once an FMU in this process answered fmi2Fatal.
+
+    Such a process should end with os._exit: pythonfmu 0.7.0's teardown at interpreter exit
+    touches the instances it released at the fatal, and glibc then aborts the process now and
+    then ("corrupted double-linked list", seen about once in 50 runs), after all results were
+    written, turning exit status 1 into SIGABRT.
+    """
+    return bool(_FATAL)
+
+
 #: Instantiated slaves by instance name, for routing log messages.
 _LIVE: weakref.WeakValueDictionary[bytes, Slave] = weakref.WeakValueDictionary()
 
