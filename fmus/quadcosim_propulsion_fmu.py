@@ -94,36 +94,22 @@ class Propulsion(SlaveBase):
             check=non_negative,
             minimum=0.0,
         )
-        for j, model in enumerate(models, start=1):
-            self.declare(
-                "Real",
-                f"speed{j}",
-                "parameter",
-                model.speed,
-                f"operating speed of model {j} (Table 4)",
-                unit="rad/s",
-                check=positive,
-            )
-        for j, model in enumerate(models, start=1):
-            self.declare(
-                "Real",
-                f"K{j}",
-                "parameter",
-                model.K,
-                f"input gain of model {j} (Table 5)",
-                unit="rad/(s2.V)",
-                check=positive,
-            )
-        for j, model in enumerate(models, start=1):
-            self.declare(
-                "Real",
-                f"a{j}",
-                "parameter",
-                model.a,
-                f"pole of model {j} (Table 5)",
-                unit="1/s",
-                check=positive,
-            )
+        table = (
+            ("speed", "operating speed of model {j} (Table 4)", "rad/s"),
+            ("K", "input gain of model {j} (Table 5)", "rad/(s2.V)"),
+            ("a", "pole of model {j} (Table 5)", "1/s"),
+        )
+        for field, description, unit in table:
+            for j, model in enumerate(models, start=1):
+                self.declare(
+                    "Real",
+                    f"{field}{j}",
+                    "parameter",
+                    getattr(model, field),
+                    description.format(j=j),
+                    unit=unit,
+                    check=positive,
+                )
         for p, row in enumerate(phase_map(self.defaults), start=1):
             for i, model in enumerate(row, start=1):
                 self.declare(
