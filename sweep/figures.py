@@ -22,6 +22,11 @@ from .params import Parameter  # noqa: E402
 ANNOTATE_CELLS = 144
 
 
+def _label(metric: str) -> str:
+    """The metric's name with its unit where the table defines one (settling and wall times, s)."""
+    return f"{metric} [s]" if metric.startswith("settling_time ") or metric.endswith("_s") else metric
+
+
 def _value(row: dict, metric: str) -> float:
     value = row.get(metric) if row["complete"] else None
     return math.nan if value is None else float(value)
@@ -62,7 +67,7 @@ def heat_map(rows: list[dict], x: str, y: str, metric: str, path: Path, title: s
     fig, ax = plt.subplots(figsize=(1.2 + 0.75 * max(len(xs), 4), 1.2 + 0.6 * max(len(ys), 4)))
     cmap = plt.get_cmap("viridis").with_extremes(bad="0.85")
     image = ax.imshow(np.ma.masked_invalid(z), origin="lower", aspect="auto", cmap=cmap)
-    fig.colorbar(image, ax=ax, label=metric)
+    fig.colorbar(image, ax=ax, label=_label(metric))
     ax.set_xticks(range(len(xs)), [f"{v:.4g}" if isinstance(v, float) else str(v) for v in xs], rotation=45)
     ax.set_yticks(range(len(ys)), [f"{v:.4g}" if isinstance(v, float) else str(v) for v in ys])
     if z.size <= ANNOTATE_CELLS:
@@ -95,7 +100,7 @@ def line_plot(rows: list[dict], x: str, metric: str, path: Path, title: str) -> 
             label="failed or not finite",
         )
     ax.set_xlabel(x)
-    ax.set_ylabel(metric)
+    ax.set_ylabel(_label(metric))
     ax.set_title(title)
     ax.grid(True, alpha=0.3)
     ax.legend(loc="best", fontsize="small")
