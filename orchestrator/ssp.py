@@ -13,13 +13,12 @@ member is checked: `..`, absolute paths and symbolic links are refused.
 from __future__ import annotations
 
 import datetime
-import math
 import zipfile
 from pathlib import Path, PurePosixPath
 from urllib.parse import unquote, urlparse
 from xml.etree import ElementTree as ET
 
-from .errors import UserError
+from .errors import UserError, finite_number
 from .fmu import cache_dir, extract_once, file_hash, read_fmu
 from .system import CheckedSystem, Connection, Endpoint, System
 
@@ -181,17 +180,6 @@ def _relative_member(uri: str, where: str) -> str:
 _LINEAR = (("factor", "1.0"), ("offset", "0.0"))
 
 
-def _finite(text: str, where: str) -> float:
-    """The finite number `text` (an xs:double attribute); UserError naming `where` otherwise."""
-    try:
-        value = float(text)
-    except ValueError:
-        raise UserError(f"{where} = {text!r} is not a number") from None
-    if not math.isfinite(value):
-        raise UserError(f"{where} = {text!r} is not finite")
-    return value
-
-
 def _parse_value(element: ET.Element, where: str):
     kind = element.tag.rsplit("}", 1)[-1]
     text = element.get("value")
@@ -326,7 +314,9 @@ def read_ssp(path: str | Path) -> System:
         for t in transformations:
             if t.tag != _q(SSC, "LinearTransformation"):
                 raise UserError(f"{where}: connection {label}: {t.tag.rsplit('}', 1)[-1]} is not supported")
-            factor, offset = (_finite(t.get(k, d), f"{where}: connection {label}: {k}") for k, d in _LINEAR)
+            factor, offset = (
+                finite_number(t.get(k, d), f"{where}: connection {label}: {k} =") for k, d in _LINEAR
+            )
         source, target = Endpoint(*start), Endpoint(*end)
         start_var = read_fmu(instances[source.instance]).variables.get(source.variable)
         if start_var is not None and start_var.causality == "input":  # SSP: start/end are not a direction

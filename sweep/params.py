@@ -14,12 +14,11 @@ each parameter in the order given; with grids too, every grid point runs with th
 from __future__ import annotations
 
 import itertools
-import math
 from dataclasses import dataclass
 
 import numpy as np
 
-from orchestrator.errors import UserError
+from orchestrator.errors import UserError, finite_number
 
 RANDOM = ("uniform", "normal")
 
@@ -44,16 +43,6 @@ class Parameter:
         return [float(x) for x in draws]
 
 
-def _float(text: str, where: str, what: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise UserError(f"{where}: {what} {text!r} is not a number") from None
-    if not math.isfinite(value):
-        raise UserError(f"{where}: {what} {text!r} is not finite")
-    return value
-
-
 def parse_param(text: str) -> Parameter:
     """A Parameter from `INSTANCE.VAR=SPEC`; UserError naming the option and what is wrong."""
     name, eq, spec = text.partition("=")
@@ -66,14 +55,14 @@ def parse_param(text: str) -> Parameter:
         if len(parts) != 3:
             form = "LOW:HIGH" if parts[0] == "uniform" else "MEAN:STD"
             raise UserError(f"{where}: expected {parts[0]}:{form}")
-        a, b = (_float(p, where, w) for p, w in zip(parts[1:], ("first value", "second value")))
+        a, b = (finite_number(p, f"{where}: {w}") for p, w in zip(parts[1:], ("first value", "second value")))
         if parts[0] == "uniform" and not a < b:
             raise UserError(f"{where}: uniform needs LOW < HIGH")
         if parts[0] == "normal" and not b > 0:
             raise UserError(f"{where}: normal needs a standard deviation > 0")
         return Parameter(name, parts[0], a=a, b=b)
     if len(parts) == 3:
-        start, stop = _float(parts[0], where, "START"), _float(parts[1], where, "STOP")
+        start, stop = finite_number(parts[0], f"{where}: START"), finite_number(parts[1], f"{where}: STOP")
         if not parts[2].isdigit() or int(parts[2]) < 1:
             raise UserError(f"{where}: COUNT {parts[2]!r} must be a whole number >= 1")
         grid = [float(x) for x in np.linspace(start, stop, int(parts[2]))]

@@ -8,7 +8,6 @@ new values take effect and integration restarts from the state reached.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -16,7 +15,7 @@ from scipy.integrate import solve_ivp
 
 from components.closed_loop import ClosedLoop
 from components.controller import Controller
-from components.parameters import BODY_FIELDS, GAIN_FIELDS, MotorModel, Parameters, load_parameters
+from components.parameters import BODY_FIELDS, GAIN_FIELDS, RPM, MotorModel, Parameters, load_parameters
 from components.propulsion import DEFAULT_HYSTERESIS, Propulsion
 from components.rigid_body import RigidBody, euler_angles, euler_rates, state_from_euler, unwrap
 from components.trim import phase_map
@@ -83,7 +82,7 @@ def _parameters(base: Parameters, body: dict, propulsion: dict) -> Parameters:
         m = models[i]
         speed = float(propulsion.get(f"speed{i + 1}", m.speed))
         models[i] = MotorModel(
-            speed * 60.0 / (2.0 * math.pi),
+            speed / RPM,
             float(propulsion.get(f"K{i + 1}", m.K)),
             float(propulsion.get(f"a{i + 1}", m.a)),
         )
