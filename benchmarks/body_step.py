@@ -1,11 +1,11 @@
-"""The rigid body's doStep at 1 ms against the same step of components/, and where the time goes.
+"""The rigid body's doStep at 1 ms against the same step of quadcosim/components/, and where the time goes.
 
 Four levels of the same step, each timed call by call (median of `calls` calls, hover speeds held,
 the body tilted as in the hover recovery):
 
     components   RigidBody.advance(s, w, h, w_prev)              the physics alone
     slave        the FMU script's advance(h): the physics + the 16 outputs (Euler angles, rates)
-    runtime      SlaveBase.do_step(t, h) (fmus/runtime): + the checks of t and h, the snapshot for a Discard
+    runtime      SlaveBase.do_step(t, h) (quadcosim/fmus/runtime): + the checks of t and h, the snapshot for a Discard
     fmi          fmi2DoStep through ctypes: + pythonfmu's C++ wrapper and the ctypes call
     fmi from C   fmi2DoStep from C with the GIL held (benchmarks/c_floor.c), as our kernel calls it
 
@@ -31,7 +31,7 @@ from fmpy.fmi2 import fmi2Real
 
 from quadcosim.components.parameters import load_parameters
 from quadcosim.components.rigid_body import RigidBody, state_from_euler
-from quadcosim.orchestrator.fmu import extract_fmu, read_fmu
+from quadcosim.orchestrator.fmi.fmu import extract_fmu, read_fmu
 
 from .floor import Instance, c_median_us
 from .workload import STEP, prepared, start_values

@@ -22,7 +22,7 @@ import tempfile
 from pathlib import Path
 
 from quadcosim.cache import cache_dir
-from quadcosim.orchestrator.ssp import PARAMETER_SET_NAME
+from quadcosim.orchestrator.systems.ssp import PARAMETER_SET_NAME
 
 from .workload import SCENARIO, STEP, STEPS, prepared
 

@@ -36,8 +36,8 @@ from fmpy.fmi2 import (
     fmi2ValueReference,
 )
 
-from quadcosim.orchestrator.fmu import extract_fmu
-from quadcosim.orchestrator.kernel import build_library
+from quadcosim.orchestrator.compiled import build_library
+from quadcosim.orchestrator.fmi.fmu import extract_fmu
 
 from .workload import STEP, STEPS, prepared, start_values
 

@@ -1,4 +1,4 @@
-"""Each FMU's calls of one step against the components/ work they wrap (docs/performance.md).
+"""Each FMU's calls of one step against the quadcosim/components/ work they wrap (docs/performance.md).
 
 The components' work of one step is timed inside the no-FMI loop (benchmarks/no_fmi.py), piece
 by piece, median over the 10 s: the controller's law (`Controller.outputs`, which the FMU

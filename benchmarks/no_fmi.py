@@ -1,4 +1,4 @@
-"""(d) No FMI: the closed loop of components/ called in process, in the order the FMUs compute it.
+"""(d) No FMI: the closed loop of quadcosim/components/ called in process, in the order the FMUs compute it.
 
 Per step, as our Gauss-Seidel master on the three FMUs: the controller's outputs from the body's
 outputs of t_k, the motors' models and speeds over the step, the body over the step with the new
@@ -20,7 +20,7 @@ from .workload import STEP, STEPS, prepared, start_values
 
 
 def _configured(values: dict[str, dict[str, object]]) -> dict[str, object]:
-    """instance -> the configure step of its FMU (fmus/interface) on the run's start values."""
+    """instance -> the configure step of its FMU (quadcosim/fmus/interface) on the run's start values."""
     base = load_parameters()
     setups = {}
     for instance, interface in INTERFACES.items():

@@ -6,9 +6,9 @@ import os
 from pathlib import Path
 from time import perf_counter, process_time
 
-from quadcosim.orchestrator.kernel import ENVIRONMENT_VARIABLE as KERNEL_VARIABLE
-from quadcosim.orchestrator.result import Result
-from quadcosim.orchestrator.run import Prepared, execute
+from quadcosim.orchestrator.engine.kernel import ENVIRONMENT_VARIABLE as KERNEL_VARIABLE
+from quadcosim.orchestrator.results.result import Result
+from quadcosim.orchestrator.runs.run import Prepared, execute
 
 from .workload import prepared
 

@@ -6,10 +6,10 @@ percent of a 10 s run.
 cProfile counts the time of each Python function without its callees (a built-in such as
 getattr or math.sin is counted with the functions that call it). A ctypes call into an FMU
 is no Python function: its time, less the Python the FMU runs (the slave, pythonfmu's get/set,
-components/), stays with the master's function that made the call. So the master's hot-path
+quadcosim/components/), stays with the master's function that made the call. So the master's hot-path
 functions (`Slave.set_inputs`, `get_outputs`, `do_step`) hold the cost of ctypes and of
 pythonfmu's C++ wrapper besides their own few lines; with the compiled kernel
-(orchestrator/kernel.py) its one ctypes call holds the whole loop's C: the calls, the copies, the
+(quadcosim/orchestrator/engine/kernel.py) its one ctypes call holds the whole loop's C: the calls, the copies, the
 recording. cProfile slows every Python call, so the shares, not the absolute times, are the
 result.
 """
@@ -29,11 +29,11 @@ ORIGINS = (
     ("/orchestrator/slave.py", "master: FMI calls (ctypes + pythonfmu's C++ inside)"),
     ("/orchestrator/", "master: the rest"),
     ("/pythonfmu/", "pythonfmu's Python (fmi2slave.py)"),
-    ("/fmus/runtime/", "slaves: SlaveBase (fmus/runtime)"),
-    ("/fmus/interface/", "slaves: the interface tables (fmus/interface)"),
-    ("/fmus/slaves/", "slaves: the slave classes (fmus/slaves)"),
+    ("/fmus/runtime/", "slaves: SlaveBase (quadcosim/fmus/runtime)"),
+    ("/fmus/interface/", "slaves: the interface tables (quadcosim/fmus/interface)"),
+    ("/fmus/slaves/", "slaves: the slave classes (quadcosim/fmus/slaves)"),
     ("_fmu_", "slaves: the three FMU scripts"),
-    ("/components/", "components/: the physics"),
+    ("/components/", "quadcosim/components/: the physics"),
     ("/numpy/", "the Result's columns, made after the loop (numpy)"),
     ("/fmpy/", "set-up: fmpy (modelDescriptions, loading the FMUs)"),
     ("/pathlib.py", "set-up: paths and files (the FMUs' build check, extraction)"),

@@ -89,7 +89,7 @@ def table(results: dict) -> str:
     )
     fmus = results["fmus_against_components"]
     lines += [""] + _rows(
-        ("one step of each FMU [us]", "components/", "its doStep from C", "x", "all its calls from C", "x"),
+        ("one step of each FMU [us]", "quadcosim/components/", "its doStep from C", "x", "all its calls from C", "x"),
         [
             (
                 name,
@@ -112,7 +112,7 @@ def table(results: dict) -> str:
     lines += [""] + _rows(
         ("rigid body, one 1 ms step", "us per call"),
         [
-            ("components/ RigidBody.advance", f"{body['components_us']:.1f}"),
+            ("quadcosim/components/ RigidBody.advance", f"{body['components_us']:.1f}"),
             ("slave's advance (+ the 16 outputs), no FMI", f"{body['slave_advance_us']:.1f}"),
             ("SlaveBase.do_step (+ checks, snapshot), no FMI", f"{body['slave_do_step_us']:.1f}"),
             ("fmi2DoStep through ctypes", f"{body['fmi_do_step_us']:.1f}"),

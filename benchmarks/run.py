@@ -5,7 +5,7 @@ inherits the pinning), the hover recovery (10 s at 1 ms, 10,000 communication st
 our master (Gauss-Seidel and Jacobi, recording every output; with the compiled kernel and on the
 Python path), (b) libcosim, (c) the FMI floor from C and from Python, (d) the closed loop without
 FMI, (e) our master with the native propulsion FMU and (f) Ecos on our exported SSP; then each
-FMU's calls against components/, the rigid body's doStep by level, what a command costs around
+FMU's calls against quadcosim/components/, the rigid body's doStep by level, what a command costs around
 its loop, the peak memory of a 100 s and a 10 s run, and whether a second `quadcosim run`
 rebuilds or re-extracts anything. The variants run in turn, `--repeats` rounds; each figure is
 the best round (least CPU time: the machine is shared, and other programs only ever add). Per
@@ -60,7 +60,7 @@ def _variants(native: Path | None, ecos: Ecos | None) -> dict:
         ),
         "c_fmi_floor_c": ("(c) FMI floor: the same FMI calls from C", run_c_floor),
         "c_fmi_floor": ("(c) FMI floor: the same FMI calls from Python, raw ctypes", run_floor),
-        "d_no_fmi": ("(d) no FMI: components/ in process", run_no_fmi),
+        "d_no_fmi": ("(d) no FMI: quadcosim/components/ in process", run_no_fmi),
     }
     if ecos is not None:
         variants["f_ecos"] = ("(f) Ecos (ecospy) on our SSP, Jacobi, recording nothing", ecos.run)
@@ -238,7 +238,7 @@ def targets(results: dict) -> list[dict]:
         ("(b)/(a) at least 3 in CPU time", f"(b)/(a) = {b / a:.2f}", b / a >= 3.0),
         ("(a) at most 1.10x the C floor (c)", f"(a)/(c) = {a / c:.3f} ({a:.1f} / {c:.1f} us)", a / c <= 1.10),
         (
-            "the body's doStep at most 1.3x components/",
+            "the body's doStep at most 1.3x quadcosim/components/",
             f"{body['fmi_do_step_c_us']:.1f} us / {body['components_us']:.1f} us = "
             f"{body['ratio_fmi_to_components']:.2f} (alone); in the run "
             f"{fmus['body']['do_step_us']:.1f} / {fmus['body']['components_us']:.1f} = "
@@ -250,7 +250,7 @@ def targets(results: dict) -> list[dict]:
         f = fmus[name]
         rows.append(
             (
-                f"the {name}'s doStep at most 1.3x components/ (the same measure)",
+                f"the {name}'s doStep at most 1.3x quadcosim/components/ (the same measure)",
                 f"{f['do_step_us']:.1f} us / {f['components_us']:.1f} us = {f['do_step_ratio']:.2f}; "
                 f"all its calls of a step {f['calls_us']:.1f} us = {f['calls_ratio']:.2f}x",
                 f["do_step_ratio"] <= 1.3,

@@ -5,7 +5,7 @@ a bound of the reference over its 10 s (issue 19; docs/performance.md, "Time to 
 runs at the steps of its list, halving: ours under Gauss-Seidel with values held (`constant`) and
 with ramps (`derivatives`), ours under Jacobi with ramps, and libcosim (its fixed-step algorithm,
 Jacobi with values held, recording the body's outputs as ours records every output). The error
-is the largest attitude error (phi, theta, psi) against verification/reference.py on the run's
+is the largest attitude error (phi, theta, psi) against quadcosim/verification/reference.py on the run's
 own points; the cost is the stepping loop's CPU time (and its wall time beside it), pinned to one
 CPU. For each bound the figure is the least CPU time of the steps whose error stays within it; a
 bound no step of the list meets is "not reached". Then the issue's ratio: the wall times of ours
@@ -27,8 +27,8 @@ if __package__ in (None, ""):  # run as a script: make the repository importable
     sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
     __package__ = "benchmarks"
 
-from quadcosim.orchestrator.run import RunOptions, prepare  # noqa: E402
-from quadcosim.orchestrator.scenario import load_scenario  # noqa: E402
+from quadcosim.orchestrator.runs.run import RunOptions, prepare  # noqa: E402
+from quadcosim.orchestrator.runs.scenario import load_scenario  # noqa: E402
 from quadcosim.quadrotor import QUADROTOR  # noqa: E402
 from quadcosim.verification.verify import reference_for  # noqa: E402
 

@@ -8,8 +8,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from quadcosim.orchestrator.run import Prepared, RunOptions, prepare
-from quadcosim.orchestrator.scenario import load_scenario
+from quadcosim.orchestrator.runs.run import Prepared, RunOptions, prepare
+from quadcosim.orchestrator.runs.scenario import load_scenario
 from quadcosim.quadrotor import QUADROTOR
 
 SCENARIO = "hover-recovery"

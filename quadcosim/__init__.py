@@ -16,7 +16,7 @@ _API = {
     "load_scenario": "quadcosim.api",
     "load_system": "quadcosim.api",
     "Simulation": "quadcosim.api",
-    "Result": "quadcosim.orchestrator.result",
+    "Result": "quadcosim.orchestrator.results.result",
     "UserError": "quadcosim.orchestrator.errors",
     "RunError": "quadcosim.orchestrator.errors",
 }

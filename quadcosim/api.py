@@ -14,16 +14,16 @@ import dataclasses
 from collections.abc import Callable
 from pathlib import Path
 
-from .orchestrator import simulation
 from .orchestrator.errors import UserError
-from .orchestrator.result import Result
-from .orchestrator.run import RunOptions, prepare
-from .orchestrator.run import execute as _execute
-from .orchestrator.run import load_system as _load_system
-from .orchestrator.scenario import Scenario
-from .orchestrator.scenario import load_scenario as _load_scenario
-from .orchestrator.single import fmu_run
-from .orchestrator.system import CheckedSystem, System, check_system
+from .orchestrator.results.result import Result
+from .orchestrator.runs import simulation
+from .orchestrator.runs.run import RunOptions, prepare
+from .orchestrator.runs.run import execute as _execute
+from .orchestrator.runs.run import load_system as _load_system
+from .orchestrator.runs.scenario import Scenario
+from .orchestrator.runs.scenario import load_scenario as _load_scenario
+from .orchestrator.runs.single import fmu_run
+from .orchestrator.systems.system import CheckedSystem, System, check_system
 from .quadrotor import QUADROTOR
 
 
@@ -73,7 +73,7 @@ def run(
     real_time: pace the run at this many simulated seconds per second; coupling: "constant" or
     "derivatives" (inputs as ramps where both ends can; docs/orchestrator.md); estimate_error:
     also run at half the step and give each output's estimated error in `Result.error_estimate`
-    (orchestrator/richardson.py); progress: called with
+    (quadcosim/orchestrator/results/richardson.py); progress: called with
     the fraction done. A user mistake raises UserError before any FMU runs; a failing FMU gives
     an incomplete Result.
     """
@@ -126,7 +126,7 @@ def _options(
 
 
 class Simulation(simulation.Simulation):
-    """A co-simulation stepped by hand (orchestrator/simulation.py); default: the quadrotor."""
+    """A co-simulation stepped by hand (quadcosim/orchestrator/runs/simulation.py); default: the quadrotor."""
 
     library = QUADROTOR
 

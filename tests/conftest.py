@@ -24,8 +24,8 @@ _STATUS = pytest.StashKey[int]()
 @pytest.hookimpl(trylast=True)
 def pytest_unconfigure(config):
     """After tests that made an FMU fatal, leave without pythonfmu's teardown (see
-    quadcosim.orchestrator.slave.any_fatal): it can abort the process after every result is in."""
-    slave = sys.modules.get("quadcosim.orchestrator.slave")
+    quadcosim.orchestrator.fmi.slave.any_fatal): it can abort the process after every result is in."""
+    slave = sys.modules.get("quadcosim.orchestrator.fmi.slave")
     if slave is not None and slave.any_fatal() and _STATUS in config.stash:
         sys.stdout.flush()
         sys.stderr.flush()

@@ -169,7 +169,7 @@ def main(argv: list[str] | None = None) -> int:
     """
     status = _command(argv)
     if argv is None:
-        slave = sys.modules.get("quadcosim.orchestrator.slave")  # loaded only if an FMU was
+        slave = sys.modules.get("quadcosim.orchestrator.fmi.slave")  # loaded only if an FMU was
         if slave is not None and slave.any_fatal():
             sys.stdout.flush()
             sys.stderr.flush()

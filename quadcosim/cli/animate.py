@@ -26,7 +26,7 @@ def add_animate_parser(subparsers) -> argparse.ArgumentParser:
 
 def load_result(text: str) -> tuple[dict, dict]:
     """(the columns of the run's CSV, the JSON's document or {}) of RESULT, a .json or .csv file."""
-    from ..orchestrator.results import load_csv
+    from ..orchestrator.results.files import load_csv
 
     path = Path(text)
     if path.suffix.lower() not in (".json", ".csv"):
@@ -46,7 +46,7 @@ def load_result(text: str) -> tuple[dict, dict]:
 
 
 def cmd_animate(args) -> int:
-    from ..orchestrator.view3d import animate
+    from ..orchestrator.results.view3d import animate
     from ..quadrotor import QUADROTOR
 
     columns, meta = load_result(args.result)

@@ -10,7 +10,7 @@ import dataclasses
 import sys
 
 from ..orchestrator.errors import UserError
-from ..orchestrator.scenario import load_scenario
+from ..orchestrator.runs.scenario import load_scenario
 from ..quadrotor import QUADROTOR
 from .options import out_folder, progress_bar, run_options
 
@@ -33,7 +33,7 @@ def _warn(lines) -> None:
 
 def _execute(prepared, args):
     """Run a prepared scenario with a progress bar on a terminal; (result, files written)."""
-    from ..orchestrator.run import execute
+    from ..orchestrator.runs.run import execute
 
     bar, report = progress_bar()
     try:
@@ -46,10 +46,10 @@ def _execute(prepared, args):
 
 
 def cmd_run(args) -> int:
-    from ..orchestrator.report import describe
-    from ..orchestrator.run import prepare
-    from ..orchestrator.single import fmu_run
-    from ..orchestrator.system import check_system
+    from ..orchestrator.results.report import describe
+    from ..orchestrator.runs.run import prepare
+    from ..orchestrator.runs.single import fmu_run
+    from ..orchestrator.systems.system import check_system
 
     if (args.scenario is None) == (args.fmu is None):
         raise UserError("run: give a scenario (NAME-or-FILE) or --fmu FILE.fmu, one of the two")
@@ -84,8 +84,8 @@ def _interrupted(result, files) -> int:
 
 
 def cmd_check(args) -> int:
-    from ..orchestrator.report import table
-    from ..orchestrator.run import load_system, prepare
+    from ..orchestrator.results.report import table
+    from ..orchestrator.runs.run import load_system, prepare
 
     options = run_options(args)
     checked = load_system(options, QUADROTOR)

@@ -89,7 +89,7 @@ def add_sweep_parser(subparsers) -> argparse.ArgumentParser:
 
 
 def cmd_sweep(args) -> int:
-    from ..orchestrator.scenario import load_scenario
+    from ..orchestrator.runs.scenario import load_scenario
     from ..quadrotor import QUADROTOR
     from ..quadrotor.system import ATTITUDE
     from ..sweep import tls

@@ -32,10 +32,10 @@ def cmd_export_ssp(args) -> int:
     import sys
     import zipfile
 
-    from ..orchestrator.run import RunOptions, load_system, prepare
-    from ..orchestrator.scenario import load_scenario
-    from ..orchestrator.ssp import Experiment, read_experiment, write_ssp
-    from ..orchestrator.system import check_system, check_values
+    from ..orchestrator.runs.run import RunOptions, load_system, prepare
+    from ..orchestrator.runs.scenario import load_scenario
+    from ..orchestrator.systems.ssp import Experiment, read_experiment, write_ssp
+    from ..orchestrator.systems.system import check_system, check_values
     from ..quadrotor import QUADROTOR
 
     options = RunOptions(
@@ -104,8 +104,8 @@ def cmd_export_toml(args) -> int:
     import shutil
 
     from ..cache import cache_dir
-    from ..orchestrator.run import RunOptions, load_system
-    from ..orchestrator.system_file import write_system
+    from ..orchestrator.runs.run import RunOptions, load_system
+    from ..orchestrator.systems.system_file import write_system
     from ..quadrotor import QUADROTOR
 
     options = RunOptions(
@@ -133,8 +133,8 @@ def cmd_export_toml(args) -> int:
 
 
 def cmd_info(args) -> int:
-    from ..orchestrator.fmu import read_fmu
-    from ..orchestrator.report import variables_table
+    from ..orchestrator.fmi.fmu import read_fmu
+    from ..orchestrator.fmi.listing import variables_table
 
     print(variables_table(read_fmu(args.fmu)))
     return 0

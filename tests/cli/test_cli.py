@@ -11,7 +11,7 @@ import pytest
 
 from quadcosim.cli import main
 from quadcosim.fmus.build import ensure_built
-from quadcosim.orchestrator.results import load_csv
+from quadcosim.orchestrator.results.files import load_csv
 from quadcosim.quadrotor import QUADROTOR
 
 PHASES = (

@@ -28,13 +28,7 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[2]
 #: The repository's top-level folders that hold what a doc may cite.
-TOP = ("benchmarks", "components", "docs", "fmus", "interop", "orchestrator", "quadcosim", "quadrotor")
-TOP += ("sweep", "tests", "verification", ".ci")
-#: quadcosim's subpackages and their folders (pyproject.toml's package-dir).
-PACKAGES = {"quadcosim": "quadcosim"} | {
-    f"quadcosim.{name}": name
-    for name in ("components", "fmus", "interop", "orchestrator", "quadrotor", "sweep", "verification")
-}
+TOP = ("benchmarks", "docs", "quadcosim", "tests", ".ci")
 
 _TOPS = "|".join(map(re.escape, TOP))
 _PATH = re.compile(r"(?<![\w./$<>{}-])((?:" + _TOPS + r")/[\w./*<>{}-]*)")
@@ -83,12 +77,8 @@ def _path_exists(cited: str) -> bool:
 
 
 def _module_file(module: str) -> Path | None:
-    """The source (or folder) of a dotted module of ours (`quadcosim.orchestrator.run`), or None."""
-    parts = module.split(".")
-    if ".".join(parts[:2]) in PACKAGES:
-        base = ROOT.joinpath(PACKAGES[".".join(parts[:2])], *parts[2:])
-    else:
-        base = ROOT.joinpath("quadcosim", *parts[1:])
+    """The source (or folder) of a dotted module of ours (`quadcosim.orchestrator.runs.run`), or None."""
+    base = ROOT.joinpath(*module.split("."))
     for candidate in (base.with_suffix(".py"), base / "__init__.py"):
         if candidate.is_file():
             return candidate
@@ -162,7 +152,7 @@ def test_docstrings_comments_and_toml_files_cite_only_what_the_repository_has(na
 
 def test_the_checker_sees_a_stale_citation(tmp_path, names):
     page = tmp_path / "page.md"
-    stale = "see " + "orchestrator/cli.py, `sweep_cli.py`, quadcosim.orchestrator.cli, [x](nowhere.md), "
+    stale = "see " + "quadcosim/orchestrator/cli.py, `sweep_cli.py`, quadcosim.orchestrator.cli, [x](nowhere.md), "
     design = "shared" + "/design/" + "INTERFACES" + ".md"
-    page.write_text(f"{stale}{design}; fine: `orchestrator/run.py`, docs/*.md, quadcosim.run\n")
+    page.write_text(f"{stale}{design}; fine: `quadcosim/orchestrator/runs/run.py`, docs/*.md, quadcosim.run\n")
     assert len(problems(page, names)) == 6, problems(page, names)

@@ -123,8 +123,8 @@ def test_a_simulation_on_an_ssp_starts_from_its_bindings_then_the_start_values(t
     import dataclasses
 
     import quadcosim
-    from quadcosim.orchestrator.ssp import write_ssp
-    from quadcosim.orchestrator.system import check_system
+    from quadcosim.orchestrator.systems.ssp import write_ssp
+    from quadcosim.orchestrator.systems.system import check_system
 
     lifted = dataclasses.replace(quadcosim.load_system().system, parameters={"body": {"z0": 5.0, "x0": 1.0}})
     ssp = write_ssp(check_system(lifted), tmp_path / "lifted.ssp")

@@ -1,5 +1,5 @@
 """Input interpolation and output derivatives of the three pythonfmu FMUs (through their shim,
-fmus/shim/), driven by fmpy: every step under ramps and every derivative equals components' value
+quadcosim/fmus/shim/), driven by fmpy: every step under ramps and every derivative equals components' value
 for value; the derivatives are those of the trajectories the FMUs compute (central differences);
 rates persist, move the inputs, belong to the state, are cleared by fmi2Reset; bad calls are
 refused with a message and change nothing; rates of 0 step as without derivatives, bit for bit."""

@@ -1,4 +1,4 @@
-"""Our three blocks as FMI 3.0 FMUs (`quadcosim build --fmi 3`, fmus/fmi3/): valid for two checkers,
+"""Our three blocks as FMI 3.0 FMUs (`quadcosim build --fmi 3`, quadcosim/fmus/fmi3/): valid for two checkers,
 the FMI 2.0 description said in FMI 3.0, the closed loop equal to the FMI 2.0 one bit for bit under
 each master (all FMI 3.0, or mixed), states, refusals and messages as the FMI 2.0 FMUs', and the
 pythonfmu3 pitfalls that docs/fmus.md names."""

@@ -1,4 +1,4 @@
-"""The native C propulsion FMU (fmus/native): its build, its description, and its behaviour
+"""The native C propulsion FMU (quadcosim/fmus/native): its build, its description, and its behaviour
 through fmpy (and libcosimpy) against components.propulsion.Propulsion."""
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""The shim (fmus/shim/) in front of pythonfmu's library: what the FMU archive carries per platform
+"""The shim (quadcosim/fmus/shim/) in front of pythonfmu's library: what the FMU archive carries per platform
 (linux64 with gcc, win64 with a mingw-w64 unpacked from Debian's packages, neither without a C
 compiler), that it forwards exactly pythonfmu's functions and compiles without a warning, its
 messages and logging, a missing pythonfmu library, and every call refused after an fmi2Fatal."""
@@ -273,6 +273,6 @@ def test_no_freed_memory_is_used_at_the_exit_of_a_process_that_ran_the_fmus(fmus
     """pythonfmu 0.7.0's library is never unloaded; at exit its global interpreter state was
     destroyed before its destructor assigned to it, decrementing a count in freed memory, which
     now and then aborted the host after its last line ("corrupted double-linked list"). The shim
-    has that destructor's work done first (fmus/shim/shim.c, finalize_at_exit)."""
+    has that destructor's work done first (quadcosim/fmus/shim/shim.c, finalize_at_exit)."""
     reports = uses_of_freed_memory([str(path) for path in fmus.values()])
     assert reports == [], "\n".join(reports[:3])

@@ -1,6 +1,6 @@
 """A C program loads our pythonfmu FMUs with dlopen and steps them, in the environment `env` prints.
 
-The host (interop/c_host/host.c) is compiled here by the system C compiler against the FMI 2.0
+The host (quadcosim/interop/c_host/host.c) is compiled here by the system C compiler against the FMI 2.0
 headers that fmpy ships; it gets the GUID and the value references from modelDescription.xml.
 """
 

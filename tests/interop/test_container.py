@@ -14,8 +14,8 @@ from quadcosim.api import load_scenario
 from quadcosim.fmus.build import ensure_built
 from quadcosim.interop.container import export_fmu, transfer_order
 from quadcosim.orchestrator.errors import UserError
-from quadcosim.orchestrator.results import load_csv
-from quadcosim.orchestrator.system import check_system
+from quadcosim.orchestrator.results.files import load_csv
+from quadcosim.orchestrator.systems.system import check_system
 from quadcosim.quadrotor.system import default_system
 from tests.support.runs import start_values
 

@@ -26,8 +26,8 @@ import pytest
 
 import quadcosim
 from quadcosim.cli import main
-from quadcosim.orchestrator.ssp import PARAMETER_SET_NAME, read_experiment, read_ssp
-from quadcosim.orchestrator.system import check_system
+from quadcosim.orchestrator.systems.ssp import PARAMETER_SET_NAME, read_experiment, read_ssp
+from quadcosim.orchestrator.systems.system import check_system
 
 REPLAY = Path(__file__).with_name("ecos_replay.py")
 

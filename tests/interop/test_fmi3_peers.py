@@ -17,8 +17,14 @@ import pytest
 import quadcosim
 from quadcosim.cli import main
 from quadcosim.fmus.build import ensure_built
-from quadcosim.orchestrator.ssp import PARAMETER_SET_NAME, Experiment, read_experiment, read_ssp, write_ssp
-from quadcosim.orchestrator.system import System, check_system
+from quadcosim.orchestrator.systems.ssp import (
+    PARAMETER_SET_NAME,
+    Experiment,
+    read_experiment,
+    read_ssp,
+    write_ssp,
+)
+from quadcosim.orchestrator.systems.system import System, check_system
 from tests.interop.test_ecos import ecos, libtbb  # noqa: F401 - libtbb is a fixture
 from tests.support import c_fmus3
 

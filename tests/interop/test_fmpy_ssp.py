@@ -26,9 +26,9 @@ from fmpy.ssp.simulation import add_path
 from fmpy.ssp.ssd import get_connections, read_ssd
 
 from quadcosim.cli import main
-from quadcosim.orchestrator.run import RunOptions, load_system
-from quadcosim.orchestrator.ssp import Experiment, read_experiment, write_ssp
-from quadcosim.orchestrator.system import Connection, Endpoint, System, check_system
+from quadcosim.orchestrator.runs.run import RunOptions, load_system
+from quadcosim.orchestrator.systems.ssp import Experiment, read_experiment, write_ssp
+from quadcosim.orchestrator.systems.system import Connection, Endpoint, System, check_system
 from quadcosim.quadrotor import QUADROTOR
 from tests.support.small_fmus import build_lag
 

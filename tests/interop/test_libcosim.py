@@ -26,7 +26,7 @@ STEP_NS = 1_000_000  # 1 ms
 STEPS = 10_000  # 10 s
 FMUS = {"controller": "Controller", "propulsion": "Propulsion", "body": "RigidBody"}
 ANGLES = ("phi", "theta", "psi", "phi_dot", "theta_dot", "psi_dot")
-# default wiring (quadrotor/system.py, docs/orchestrator.md): (source, output, target, input)
+# default wiring (quadcosim/quadrotor/system.py, docs/orchestrator.md): (source, output, target, input)
 CONNECTIONS = (
     *((("controller", f"V{i}", "propulsion", f"V{i}")) for i in (1, 2, 3, 4)),
     ("controller", "phase", "propulsion", "phase"),

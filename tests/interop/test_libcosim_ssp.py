@@ -11,7 +11,7 @@ import pytest
 
 import quadcosim
 from quadcosim.cli import main
-from quadcosim.orchestrator.ssp import read_experiment
+from quadcosim.orchestrator.systems.ssp import read_experiment
 
 pytest.importorskip("libcosimpy")
 from libcosimpy.CosimEnums import CosimVariableType  # noqa: E402

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from quadcosim.orchestrator import kernel as kernel_module
+from quadcosim.orchestrator.engine import kernel as kernel_module
 
 
 @pytest.fixture

@@ -1,5 +1,5 @@
 """The adaptive master's tolerance: every accepted step within it, and the error it leaves against
-the reference falling with it (orchestrator/algorithm.py, `Adaptive`)."""
+the reference falling with it (quadcosim/orchestrator/engine/algorithm.py, `Adaptive`)."""
 
 from __future__ import annotations
 
@@ -9,10 +9,10 @@ import numpy as np
 import pytest
 
 from quadcosim.api import load_scenario
-from quadcosim.orchestrator.algorithm import Adaptive
-from quadcosim.orchestrator.execution import Execution
-from quadcosim.orchestrator.observer import Recorder
-from quadcosim.orchestrator.system import Connection, Endpoint, System, check_system
+from quadcosim.orchestrator.engine.algorithm import Adaptive
+from quadcosim.orchestrator.engine.execution import Execution
+from quadcosim.orchestrator.engine.observer import Recorder
+from quadcosim.orchestrator.systems.system import Connection, Endpoint, System, check_system
 from quadcosim.verification.convergence import STATES, max_errors
 from quadcosim.verification.verify import cosimulate, reference_for
 from tests.support.small_fmus import build, build_lag

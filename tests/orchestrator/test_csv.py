@@ -1,4 +1,4 @@
-"""The CSV's numbers: orchestrator/csv_rows.c and the Python fallback write exactly what
+"""The CSV's numbers: quadcosim/orchestrator/results/csv_rows.c and the Python fallback write exactly what
 numpy.savetxt with "%.17g" writes (the files of every run before the C writer), byte for byte.
 
 A bug in the C digits (rounding of an exact tie, the fixed/exponential boundary at 1e-5 and 1e17,
@@ -15,9 +15,9 @@ from decimal import Decimal
 import numpy as np
 import pytest
 
-from quadcosim.orchestrator import results
-from quadcosim.orchestrator.execution import Outcome
-from quadcosim.orchestrator.result import Result
+from quadcosim.orchestrator.results import files as results
+from quadcosim.orchestrator.results.outcome import Outcome
+from quadcosim.orchestrator.results.result import Result
 
 
 def savetxt(table: np.ndarray) -> str:

@@ -19,9 +19,9 @@ import pytest
 import quadcosim
 from quadcosim.fmus.build import ensure_built
 from quadcosim.orchestrator.errors import UserError
-from quadcosim.orchestrator.report import describe
-from quadcosim.orchestrator.run import RunOptions, execute, load_system, prepare
-from quadcosim.orchestrator.scenario import load_scenario
+from quadcosim.orchestrator.results.report import describe
+from quadcosim.orchestrator.runs.run import RunOptions, execute, load_system, prepare
+from quadcosim.orchestrator.runs.scenario import load_scenario
 from quadcosim.quadrotor import QUADROTOR
 from tests.support.kernel import both
 from tests.support.runs import true_errors

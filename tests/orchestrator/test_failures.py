@@ -9,8 +9,8 @@ import pytest
 
 from quadcosim.api import load_scenario
 from quadcosim.orchestrator.errors import UserError
-from quadcosim.orchestrator.run import RunOptions, execute, load_system, prepare
-from quadcosim.orchestrator.system import Connection, Endpoint, System, check_system
+from quadcosim.orchestrator.runs.run import RunOptions, execute, load_system, prepare
+from quadcosim.orchestrator.systems.system import Connection, Endpoint, System, check_system
 from quadcosim.quadrotor import QUADROTOR
 from tests.support.small_fmus import build_gain, build_lag
 
@@ -72,9 +72,9 @@ def test_a_failing_fmu_stops_the_run_with_one_line_and_keeps_what_was_computed(
 
 
 def test_after_a_fatal_error_the_fmu_is_never_called_again(loop, tmp_path):
-    from quadcosim.orchestrator import slave as slave_module
-    from quadcosim.orchestrator.algorithm import FixedStep
-    from quadcosim.orchestrator.execution import Execution
+    from quadcosim.orchestrator.engine.algorithm import FixedStep
+    from quadcosim.orchestrator.engine.execution import Execution
+    from quadcosim.orchestrator.fmi import slave as slave_module
 
     values = {Endpoint("lag", "fail_at"): 0.01}
     execution = Execution(loop, FixedStep(), 0.0, 0.1, 0.001, start_values=values)

@@ -23,13 +23,13 @@ import pytest
 import quadcosim
 from quadcosim.cli import main
 from quadcosim.orchestrator.errors import UserError
-from quadcosim.orchestrator.fmu import read_fmu
-from quadcosim.orchestrator.results import load_csv
-from quadcosim.orchestrator.run import RunOptions, execute, prepare
-from quadcosim.orchestrator.single import fmu_run
-from quadcosim.orchestrator.slave import SlaveError
-from quadcosim.orchestrator.slave3 import Slave3
-from quadcosim.orchestrator.system import (
+from quadcosim.orchestrator.fmi.fmu import read_fmu
+from quadcosim.orchestrator.fmi.slave import SlaveError
+from quadcosim.orchestrator.fmi.slave3 import Slave3
+from quadcosim.orchestrator.results.files import load_csv
+from quadcosim.orchestrator.runs.run import RunOptions, execute, prepare
+from quadcosim.orchestrator.runs.single import fmu_run
+from quadcosim.orchestrator.systems.system import (
     Connection,
     Endpoint,
     System,
@@ -284,7 +284,7 @@ def _rewrite(archive, member: str, text: str) -> None:
 
 
 def test_an_fmi3_instance_kept_and_reset_for_the_next_run_gives_the_same_results(fmus):
-    """As a sweep's worker keeps its instances (sweep/worker.py): fmi3Reset, not a new instance."""
+    """As a sweep's worker keeps its instances (quadcosim/sweep/worker.py): fmi3Reset, not a new instance."""
     system, scenario = fmu_run(fmus["Types3"])
     prepared = prepare(scenario, RunOptions(), check_system(system))
     kept = ReusedInstances()

@@ -1,4 +1,4 @@
-"""The compiled stepping kernel (orchestrator/kernel.py) against the Python path, bit for bit.
+"""The compiled stepping kernel (quadcosim/orchestrator/engine/kernel.py) against the Python path, bit for bit.
 
 Each case runs twice, QUADCOSIM_KERNEL=off and =on, and must give the same Result: every column
 equal as float64 bytes (so also -0.0 and NaN), the same times, end, steps, completeness, error
@@ -23,12 +23,12 @@ import numpy as np
 import pytest
 
 import quadcosim
-from quadcosim.orchestrator import kernel as kernel_module
+from quadcosim.orchestrator.engine import kernel as kernel_module
 from quadcosim.orchestrator.errors import UserError
-from quadcosim.orchestrator.run import RunOptions, execute, prepare
-from quadcosim.orchestrator.scenario import load_scenario
-from quadcosim.orchestrator.simulation import Simulation
-from quadcosim.orchestrator.system import Connection, Endpoint, System, check_system
+from quadcosim.orchestrator.runs.run import RunOptions, execute, prepare
+from quadcosim.orchestrator.runs.scenario import load_scenario
+from quadcosim.orchestrator.runs.simulation import Simulation
+from quadcosim.orchestrator.systems.system import Connection, Endpoint, System, check_system
 from tests.support import c_fmus
 from tests.support.kernel import both
 from tests.support.small_fmus import build_gain, build_lag

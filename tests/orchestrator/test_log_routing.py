@@ -1,5 +1,5 @@
 """FMU messages reach the run whose instance logged them, whatever the instances are called
-(orchestrator/slave.py routes by the handle of each instance's callbacks)."""
+(quadcosim/orchestrator/fmi/slave.py routes by the handle of each instance's callbacks)."""
 
 from __future__ import annotations
 
@@ -7,12 +7,12 @@ import threading
 
 import pytest
 
-from quadcosim.orchestrator import slave as slave_module
+from quadcosim.orchestrator.engine.execution import Instances
 from quadcosim.orchestrator.errors import RunError
-from quadcosim.orchestrator.execution import Instances
-from quadcosim.orchestrator.fmu import read_fmu
-from quadcosim.orchestrator.simulation import Simulation
-from quadcosim.orchestrator.system import check_system
+from quadcosim.orchestrator.fmi import slave as slave_module
+from quadcosim.orchestrator.fmi.fmu import read_fmu
+from quadcosim.orchestrator.runs.simulation import Simulation
+from quadcosim.orchestrator.systems.system import check_system
 from quadcosim.quadrotor.system import default_system
 from tests.support import faults
 

@@ -9,8 +9,8 @@ import pytest
 
 from quadcosim.api import load_scenario
 from quadcosim.orchestrator.errors import UserError
-from quadcosim.orchestrator.run import RunOptions, load_system, run_scenario
-from quadcosim.orchestrator.system import Connection, Endpoint, System, check_system
+from quadcosim.orchestrator.runs.run import RunOptions, load_system, run_scenario
+from quadcosim.orchestrator.systems.system import Connection, Endpoint, System, check_system
 from quadcosim.quadrotor import QUADROTOR
 from quadcosim.verification.reference import solve_reference
 from tests.support.runs import start_values
@@ -146,9 +146,9 @@ def loop(fmus, lag="lag"):
 
 
 def test_adaptive_converges_to_the_analytic_solution_of_a_feedback_loop(loop_fmus):
-    from quadcosim.orchestrator.algorithm import Adaptive
-    from quadcosim.orchestrator.execution import Execution
-    from quadcosim.orchestrator.observer import Recorder
+    from quadcosim.orchestrator.engine.algorithm import Adaptive
+    from quadcosim.orchestrator.engine.execution import Execution
+    from quadcosim.orchestrator.engine.observer import Recorder
 
     # lag: y' = (u - y) / tau with u = 1 - y (gain k = -1, bias 1): y = (1 - exp(-2 t / tau)) / 2
     checked = check_system(loop(loop_fmus))
@@ -168,8 +168,8 @@ def test_adaptive_converges_to_the_analytic_solution_of_a_feedback_loop(loop_fmu
 
 
 def test_adaptive_is_refused_with_a_message_when_an_fmu_cannot_roll_back(loop_fmus, tmp_path):
-    from quadcosim.orchestrator.algorithm import Adaptive
-    from quadcosim.orchestrator.execution import Execution
+    from quadcosim.orchestrator.engine.algorithm import Adaptive
+    from quadcosim.orchestrator.engine.execution import Execution
 
     checked = check_system(loop(loop_fmus, "stateless"))
     execution = Execution(checked, Adaptive(), 0.0, 1.0, 1e-3)
@@ -183,8 +183,8 @@ def test_adaptive_is_refused_with_a_message_when_an_fmu_cannot_roll_back(loop_fm
 
 
 def test_fmu_state_round_trip_restores_outputs(loop_fmus):
-    from quadcosim.orchestrator.slave import Slave
-    from quadcosim.orchestrator.system import check_system as check
+    from quadcosim.orchestrator.fmi.slave import Slave
+    from quadcosim.orchestrator.systems.system import check_system as check
 
     info = check(loop(loop_fmus)).infos["lag"]
     slave = Slave("lag", info)

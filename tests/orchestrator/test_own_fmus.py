@@ -17,7 +17,7 @@ import pytest
 
 import quadcosim
 from quadcosim.cli import main
-from quadcosim.orchestrator.results import load_csv
+from quadcosim.orchestrator.results.files import load_csv
 from tests.support import c_fmus
 
 B, G, M = 3.13e-5, 9.81, 0.52  # Table 2: thrust coefficient [N s^2], gravity [m/s^2], mass [kg]
@@ -43,7 +43,7 @@ def test_one_fmu_alone_equals_fmpy_simulate_fmu_value_for_value(fmus, name):
 
 
 def test_the_default_experiment_gives_start_stop_and_step(fmus):
-    start, stop, step = quadcosim.orchestrator.fmu.read_fmu(fmus["Types"]).default_experiment
+    start, stop, step = quadcosim.orchestrator.fmi.fmu.read_fmu(fmus["Types"]).default_experiment
     result = quadcosim.run(fmu=fmus["Types"])
     assert (result.time[0], result.time[-1], result.settings["step"]) == (start or 0.0, stop, step)
     shorter = quadcosim.run(fmu=fmus["Types"], stop=stop / 2)

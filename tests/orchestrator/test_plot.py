@@ -1,4 +1,4 @@
-"""A run's figure (orchestrator/plot.py): what it draws beside the curves, on made-up results whose
+"""A run's figure (quadcosim/orchestrator/results/plot.py): what it draws beside the curves, on made-up results whose
 every mark is known, and on a real failed run."""
 
 from __future__ import annotations
@@ -10,11 +10,11 @@ import pytest
 from matplotlib.collections import FillBetweenPolyCollection, PolyCollection
 from matplotlib.patches import Rectangle
 
-from quadcosim.orchestrator.checks import Check
-from quadcosim.orchestrator.execution import Outcome
-from quadcosim.orchestrator.library import Panel
-from quadcosim.orchestrator.plot import STYLES, plot_result
-from quadcosim.orchestrator.result import Result
+from quadcosim.orchestrator.results.checks import Check
+from quadcosim.orchestrator.results.figures import Panel
+from quadcosim.orchestrator.results.outcome import Outcome
+from quadcosim.orchestrator.results.plot import STYLES, plot_result
+from quadcosim.orchestrator.results.result import Result
 
 TIME = np.linspace(0.0, 10.0, 1001)
 

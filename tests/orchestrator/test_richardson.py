@@ -1,4 +1,4 @@
-"""A run's own error estimate (`--estimate-error`, orchestrator/richardson.py) against its true error,
+"""A run's own error estimate (`--estimate-error`, quadcosim/orchestrator/results/richardson.py) against its true error,
 the distance to the reference solution.
 
 What would make these fail: a factor for the wrong order (2 instead of 1 halves the estimate, 1
@@ -18,9 +18,9 @@ import pytest
 
 import quadcosim
 from quadcosim.orchestrator.errors import UserError
-from quadcosim.orchestrator.richardson import coupling_order, estimate, summary
-from quadcosim.orchestrator.run import RunOptions, execute, load_system, prepare
-from quadcosim.orchestrator.scenario import load_scenario
+from quadcosim.orchestrator.results.richardson import coupling_order, estimate, summary
+from quadcosim.orchestrator.runs.run import RunOptions, execute, load_system, prepare
+from quadcosim.orchestrator.runs.scenario import load_scenario
 from quadcosim.quadrotor import QUADROTOR
 from quadcosim.verification.verify import group_errors
 from tests.support.runs import true_errors
@@ -58,8 +58,8 @@ def test_the_estimate_of_each_group_of_states_is_within_a_factor_2_of_its_true_e
 def test_the_estimate_is_the_factor_of_the_order_times_the_largest_difference_on_the_runs_points():
     """Two made-up results: the finer one has twice the points; x_h - x_h/2 is largest (0.3) at
     t = 0.5, a point of the finer run only off the coarser grid would miss."""
-    from quadcosim.orchestrator.execution import Outcome
-    from quadcosim.orchestrator.result import Result
+    from quadcosim.orchestrator.results.outcome import Outcome
+    from quadcosim.orchestrator.results.result import Result
 
     def result(time, phi):
         columns = {"body.phi": np.asarray(phi, dtype=float), "body.mode": np.zeros(len(time), dtype=np.int32)}

@@ -13,7 +13,7 @@ from fmpy.ssp.ssd import read_ssd, read_ssv
 from lxml import etree
 
 from quadcosim.orchestrator.errors import UserError
-from quadcosim.orchestrator.ssp import (
+from quadcosim.orchestrator.systems.ssp import (
     PARAMETER_SET_NAME,
     SSC,
     SSD,
@@ -23,7 +23,7 @@ from quadcosim.orchestrator.ssp import (
     read_ssp,
     write_ssp,
 )
-from quadcosim.orchestrator.system import Connection, Endpoint, System, check_system
+from quadcosim.orchestrator.systems.system import Connection, Endpoint, System, check_system
 from quadcosim.quadrotor.system import default_system
 from tests.support.small_fmus import build_lag
 

@@ -12,9 +12,9 @@ from lxml import etree
 
 import quadcosim
 from quadcosim.fmus.build import ensure_built
-from quadcosim.orchestrator.fmu import read_fmu
-from quadcosim.orchestrator.ssp import SSC, SSV, Experiment, read_ssp, write_ssp
-from quadcosim.orchestrator.system import Connection, Endpoint, System, check_system, check_values
+from quadcosim.orchestrator.fmi.fmu import read_fmu
+from quadcosim.orchestrator.systems.ssp import SSC, SSV, Experiment, read_ssp, write_ssp
+from quadcosim.orchestrator.systems.system import Connection, Endpoint, System, check_system, check_values
 from quadcosim.quadrotor.system import default_system
 from tests.orchestrator.test_ssp import _schema
 from tests.support import c_fmus, c_fmus3

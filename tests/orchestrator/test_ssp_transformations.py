@@ -9,9 +9,9 @@ import math
 import numpy as np
 import pytest
 
-from quadcosim.orchestrator.simulation import Simulation
-from quadcosim.orchestrator.ssp import read_ssp, write_ssp
-from quadcosim.orchestrator.system import Connection, Endpoint, System, check_system
+from quadcosim.orchestrator.runs.simulation import Simulation
+from quadcosim.orchestrator.systems.ssp import read_ssp, write_ssp
+from quadcosim.orchestrator.systems.system import Connection, Endpoint, System, check_system
 from tests.support.small_fmus import build_gain, build_lag
 
 E = Endpoint.parse

@@ -6,9 +6,9 @@ import dataclasses
 
 import pytest
 
-from quadcosim.orchestrator.coupling import stepping_order
 from quadcosim.orchestrator.errors import UserError
-from quadcosim.orchestrator.system import (
+from quadcosim.orchestrator.systems.coupling import stepping_order
+from quadcosim.orchestrator.systems.system import (
     Connection,
     Endpoint,
     SystemCheckError,
@@ -140,7 +140,7 @@ def test_a_declared_linear_transformation_makes_a_unit_mismatch_legal(system):
 
 
 def test_compatible_units_are_converted_through_their_base_units(test_fmus):
-    from quadcosim.orchestrator.system import System
+    from quadcosim.orchestrator.systems.system import System
 
     system = System(
         "units",
@@ -218,8 +218,8 @@ def test_stepping_order_follows_feedthrough_edges_with_ties_by_declaration():
 
 
 def test_the_default_order_comes_from_the_declared_dependencies(system):
-    from quadcosim.orchestrator.coupling import couple
-    from quadcosim.orchestrator.slave import Slave
+    from quadcosim.orchestrator.fmi.slave import Slave
+    from quadcosim.orchestrator.systems.coupling import couple
 
     checked = check_system(rewired(system))
     checked.system.instances = dict(

@@ -11,8 +11,8 @@ import pytest
 import quadcosim
 from quadcosim.cli import main
 from quadcosim.orchestrator.errors import UserError
-from quadcosim.orchestrator.system import Connection, Endpoint
-from quadcosim.orchestrator.system_file import read_system, write_system
+from quadcosim.orchestrator.systems.system import Connection, Endpoint
+from quadcosim.orchestrator.systems.system_file import read_system, write_system
 from quadcosim.quadrotor import QUADROTOR
 from quadcosim.quadrotor.system import WIRING
 from tests.support.small_fmus import build_gain, build_lag

@@ -9,10 +9,11 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from quadcosim.orchestrator.checks import Check, settling_time
-from quadcosim.orchestrator.execution import Outcome
-from quadcosim.orchestrator.report import table, variables_table
-from quadcosim.orchestrator.result import Result
+from quadcosim.orchestrator.fmi.listing import variables_table
+from quadcosim.orchestrator.results.checks import Check, settling_time
+from quadcosim.orchestrator.results.outcome import Outcome
+from quadcosim.orchestrator.results.report import table
+from quadcosim.orchestrator.results.result import Result
 
 T = np.linspace(0.0, 10.0, 10001)
 

@@ -1,4 +1,4 @@
-"""The 3D view and the animation (orchestrator/view3d.py): the attitude as drawn is the attitude
+"""The 3D view and the animation (quadcosim/orchestrator/results/view3d.py): the attitude as drawn is the attitude
 recorded, the body is enlarged only when the flight dwarfs it, snapshots follow what happens, and
 the animation has the frames and the time stamps it promises."""
 
@@ -12,7 +12,7 @@ from PIL import Image
 from scipy.spatial.transform import Rotation
 
 from quadcosim.orchestrator.errors import UserError
-from quadcosim.orchestrator.view3d import Drawing, Flight, animate, plot3d, rotations
+from quadcosim.orchestrator.results.view3d import Drawing, Flight, animate, plot3d, rotations
 from quadcosim.quadrotor.shape import body_of
 
 TIME = np.linspace(0.0, 2.0, 201)

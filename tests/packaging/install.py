@@ -44,11 +44,6 @@ def pyproject() -> dict:
     return tomllib.loads((REPO / "pyproject.toml").read_text())
 
 
-def package_folders() -> dict[str, str]:
-    """[tool.setuptools.package-dir]: package -> its folder, relative to the checkout."""
-    return dict(pyproject()["tool"]["setuptools"]["package-dir"])
-
-
 def source_files(root: Path = REPO) -> list[str]:
     """The checkout's files (relative, POSIX): tracked and new ones, not those git ignores."""
     listed = subprocess.run(
@@ -60,13 +55,9 @@ def source_files(root: Path = REPO) -> list[str]:
     return sorted(name for name in set(listed.split("\0")) if name and (root / name).is_file())
 
 
-def wheel_name(relative: str, folders: dict[str, str]) -> str | None:
-    """Where a checkout file lands in the wheel (through package-dir), or None outside every package."""
-    matches = [(package, folder) for package, folder in folders.items() if relative.startswith(folder + "/")]
-    if not matches:
-        return None
-    package, folder = max(matches, key=lambda match: len(match[1]))
-    return package.replace(".", "/") + relative[len(folder) :]
+def wheel_name(relative: str) -> str | None:
+    """Where a checkout file lands in the wheel (the package is the checkout's quadcosim/), or None."""
+    return relative if relative.startswith("quadcosim/") else None
 
 
 def copy_sources(dest: Path) -> Path:

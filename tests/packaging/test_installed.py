@@ -1,6 +1,6 @@
 """The wheel, installed non-editable into a fresh venv: one namespace, every file shipped, and a run
 that builds its FMUs in the cache, writes nothing into the installation and ignores the user's own
-`components/` or `orchestrator/` packages."""
+`quadcosim/components/` or `quadcosim/orchestrator/` packages."""
 
 import json
 import re
@@ -16,7 +16,6 @@ from tests.packaging.install import (
     changes,
     copy_sources,
     install,
-    package_folders,
     read_only,
     run,
     snapshot,
@@ -28,10 +27,10 @@ from tests.packaging.install import (
 FMUS = ("Propulsion", "RigidBody", "Controller")
 #: Package data (not Python) each installation needs, as checkout globs.
 PACKAGE_DATA = (
-    "components/data/parameters.toml",
-    "quadrotor/scenarios/*.toml",
-    "fmus/native/*.c",
-    "interop/c_host/*.c",
+    "quadcosim/components/data/parameters.toml",
+    "quadcosim/quadrotor/scenarios/*.toml",
+    "quadcosim/fmus/native/*.c",
+    "quadcosim/interop/c_host/*.c",
 )
 HOVER = ["run", "hover", "--stop", "0.2"]
 
@@ -71,9 +70,8 @@ def test_the_wheel_holds_the_quadcosim_namespace_only(wheel):
 
 
 def test_the_wheel_ships_every_file_of_the_packages(wheel):
-    """Each file of the checkout under package-dir's folders (Python or not) is in the wheel."""
-    folders = package_folders()
-    expected = {shipped: name for name in source_files() if (shipped := wheel_name(name, folders))}
+    """Each file of the checkout under quadcosim/ (Python or not) is in the wheel."""
+    expected = {shipped: name for name in source_files() if (shipped := wheel_name(name))}
     shipped_names = set(_names(wheel))
     missing = sorted(name for shipped, name in expected.items() if shipped not in shipped_names)
     assert not missing, (
@@ -86,7 +84,7 @@ def test_the_wheel_ships_the_package_data(wheel, pattern):
     sources = [name for name in source_files() if PurePosixPath(name).match(pattern)]
     assert sources, f"no file of the checkout matches {pattern}"
     shipped = set(_names(wheel))
-    missing = [name for name in sources if wheel_name(name, package_folders()) not in shipped]
+    missing = [name for name in sources if wheel_name(name) not in shipped]
     assert not missing, f"package data not in the wheel: {missing}"
 
 

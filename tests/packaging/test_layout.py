@@ -9,47 +9,25 @@ from tests.packaging.install import (
     GENERIC_NAMES,
     NOT_INSTALLED,
     REPO,
-    package_folders,
     pyproject,
     source_files,
-    wheel_name,
 )
 
 
-def _packages() -> list[str]:
-    return pyproject()["tool"]["setuptools"]["packages"]
+def test_every_folder_of_python_under_the_package_is_a_package():
+    """pyproject finds the packages under quadcosim/ (tool.setuptools.packages.find): a folder of Python
+    modules without an __init__.py would be a namespace package, with no docstring saying its job."""
+    files = [PurePosixPath(name) for name in source_files()]
+    inits = {name.parent for name in files if name.name == "__init__.py"}
+    folders = {name.parent for name in files if name.suffix == ".py" and name.parts[0] == "quadcosim"}
+    assert sorted(map(str, folders - inits)) == []
+    assert pyproject()["tool"]["setuptools"]["packages"]["find"]["include"] == ["quadcosim*"]
 
 
-def test_every_package_folder_is_listed_in_pyproject():
-    """A subpackage (a folder with an __init__.py under a mapped folder) missing from `packages` is not
-    installed: setuptools installs exactly the listed ones."""
-    folders = package_folders()
-    inits = [
-        wheel_name(name, folders) for name in source_files() if PurePosixPath(name).name == "__init__.py"
-    ]
-    found = {PurePosixPath(name).parent.as_posix().replace("/", ".") for name in inits if name}
-    assert found, "no package found under package-dir's folders"
-    missing = sorted(found - set(_packages()))
-    assert not missing, (
-        f"packages with an __init__.py missing from pyproject's [tool.setuptools] packages: {missing}"
-    )
-
-
-def test_every_listed_package_is_a_folder_and_every_top_level_package_is_mapped():
-    folders = package_folders()
-    for package in _packages():
-        root = max((p for p in folders if package == p or package.startswith(p + ".")), key=len, default=None)
-        assert root is not None, f"{package}: under no folder of [tool.setuptools.package-dir]"
-        folder = REPO / folders[root] / package[len(root) :].lstrip(".").replace(".", "/")
-        assert folder.is_dir(), f"{package}: listed in pyproject, but {folder} is no folder"
-    assert all(package == "quadcosim" or package.startswith("quadcosim.") for package in _packages())
-    tops = {
-        PurePosixPath(name).parts[0] for name in source_files() if PurePosixPath(name).name == "__init__.py"
-    }
-    unmapped = sorted(tops - set(folders.values()) - set(NOT_INSTALLED))
-    assert not unmapped, (
-        f"top-level packages of the checkout not in [tool.setuptools.package-dir]: {unmapped}"
-    )
+def test_the_checkout_has_one_top_level_package():
+    tops = {PurePosixPath(name).parts[0] for name in source_files() if PurePosixPath(name).name == "__init__.py"}
+    assert sorted(tops - set(NOT_INSTALLED)) == ["quadcosim"]
+    assert (REPO / "quadcosim" / "__init__.py").is_file()
 
 
 def test_the_editable_install_maps_no_generic_top_level_name(tmp_path):

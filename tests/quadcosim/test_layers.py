@@ -2,7 +2,8 @@
 
     components            the physics (imports nothing of ours)
     fmus                  -> components              (the FMUs carry both)
-    orchestrator          nothing of ours            (the generic master)
+    orchestrator          nothing of ours            (the generic master), in floors:
+                          base < results < fmi < systems < engine < runs
     quadrotor             -> orchestrator, fmus, components
     verification, interop -> quadrotor and below;  sweep -> orchestrator
     quadcosim (api)       -> everything but the command line
@@ -14,6 +15,8 @@
 from __future__ import annotations
 
 import ast
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -21,17 +24,7 @@ import pytest
 import quadcosim
 
 ROOT = Path(__file__).resolve().parents[2]
-#: Layer -> its folder in the repository.
-FOLDERS = {
-    "components": "components",
-    "fmus": "fmus",
-    "orchestrator": "orchestrator",
-    "quadrotor": "quadrotor",
-    "verification": "verification",
-    "sweep": "sweep",
-    "interop": "interop",
-    "cli": "quadcosim/cli",
-}
+PACKAGE = ROOT / "quadcosim"
 BELOW = {
     "cache": set(),
     "components": set(),
@@ -45,20 +38,22 @@ BELOW = {
     "cli": {"api", "verification", "interop", "sweep", "quadrotor", "orchestrator", "fmus", "components"},
 }
 GENERIC = ("components", "fmus", "orchestrator", "quadrotor", "verification", "sweep", "interop", "cli")
+#: The orchestrator's own floors, bottom up: each imports only the floors before it.
+FLOORS = ("base", "results", "fmi", "systems", "engine", "runs")
 
 
 def modules() -> dict[str, Path]:
-    """Dotted name -> file of every module of the package, from the repository's folders."""
+    """Dotted name -> file of every module of the package, read from the repository's folder."""
     found = {}
-    for path in sorted((ROOT / "quadcosim").rglob("*.py")):
-        found[".".join(("quadcosim", *path.relative_to(ROOT / "quadcosim").with_suffix("").parts))] = path
-    for layer, folder in FOLDERS.items():
-        if layer == "cli":
-            continue
-        for path in sorted((ROOT / folder).rglob("*.py")):
-            parts = path.relative_to(ROOT / folder).with_suffix("").parts
-            found[".".join(("quadcosim", layer, *parts))] = path
+    for path in sorted(PACKAGE.rglob("*.py")):
+        found[".".join(("quadcosim", *path.relative_to(PACKAGE).with_suffix("").parts))] = path
     return {name.removesuffix(".__init__"): path for name, path in found.items()}
+
+
+def floor_of(module: str) -> str:
+    """The orchestrator floor of a dotted module name of quadcosim.orchestrator."""
+    parts = module.split(".")
+    return parts[2] if len(parts) > 3 and parts[2] in FLOORS else "base"
 
 
 def layer_of(module: str) -> str:
@@ -109,6 +104,28 @@ def test_imports_go_down_the_layers(module):
         if module == "quadcosim.__main__" and target == "cli":
             continue  # `python -m quadcosim` is the command line
         assert target in BELOW[layer] | {"cache"}, f"{where}: {layer} may not import {target}"
+
+
+@pytest.mark.parametrize("module", sorted(name for name in OURS if layer_of(name) == "orchestrator"))
+def test_the_orchestrator_imports_go_down_its_floors(module):
+    floor = floor_of(module)
+    for name, line in imports(module, OURS[module]):
+        if layer_of(name) != "orchestrator" or name == "quadcosim.orchestrator":
+            continue
+        target = floor_of(name)
+        where = f"{OURS[module].relative_to(ROOT)}:{line} imports {name}"
+        assert FLOORS.index(target) <= FLOORS.index(floor), f"{where}: {floor} may not import {target}"
+
+
+def test_the_result_imports_no_fmi_code():
+    """Importing the data class Result loads neither fmpy nor our FMI, systems or engine floors."""
+    code = (
+        "import sys; import quadcosim.orchestrator.results.result; "
+        "print(' '.join(m for m in sys.modules if m.split('.')[0] == 'fmpy' or "
+        "m.split('.')[:3] in (['quadcosim', 'orchestrator', f] for f in ('fmi', 'systems', 'engine', 'runs'))))"
+    )
+    loaded = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert loaded.split() == []
 
 
 def test_the_layers_have_no_cycle():

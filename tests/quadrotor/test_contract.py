@@ -1,6 +1,6 @@
 """The contract of docs/fmu-variables.md: written from the scenarios, and enough to run one."""
 
-from quadcosim.orchestrator.scenario import load_scenario
+from quadcosim.orchestrator.runs.scenario import load_scenario
 from quadcosim.quadrotor import QUADROTOR
 from quadcosim.quadrotor.contract import PAGE, compact, contract, page
 

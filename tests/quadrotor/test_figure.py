@@ -4,8 +4,8 @@ import matplotlib
 import numpy as np
 from matplotlib.axes import Axes
 
-from quadcosim.orchestrator.execution import Outcome
-from quadcosim.orchestrator.result import Result
+from quadcosim.orchestrator.results.outcome import Outcome
+from quadcosim.orchestrator.results.result import Result
 from quadcosim.quadrotor import QUADROTOR
 
 

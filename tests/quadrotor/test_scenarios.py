@@ -13,9 +13,9 @@ from quadcosim.api import load_scenario
 from quadcosim.components.controller import unmix
 from quadcosim.components.parameters import load_parameters
 from quadcosim.components.trim import trim
-from quadcosim.orchestrator.checks import Check, settling_time
 from quadcosim.orchestrator.errors import UserError
-from quadcosim.orchestrator.run import RunOptions, load_system, prepare, run_scenario
+from quadcosim.orchestrator.results.checks import Check, settling_time
+from quadcosim.orchestrator.runs.run import RunOptions, load_system, prepare, run_scenario
 from quadcosim.quadrotor import QUADROTOR
 from tests.support.runs import start_values
 

@@ -1,7 +1,7 @@
 """RigidBody.fmu against cases solved by hand, and a body with Ix != Iy against the reference.
 
 The gyroscopic term and `gyro_torque` are shared by the FMU and the reference solution (both use
-components/rigid_body.py), and the default inertia has Ix = Iy: a flipped sign, a doubled torque
+quadcosim/components/rigid_body.py), and the default inertia has Ix = Iy: a flipped sign, a doubled torque
 or Ix and Iy swapped agree with the reference in every default scenario. Here they cannot.
 """
 
@@ -15,8 +15,8 @@ import pytest
 
 from quadcosim.api import load_scenario
 from quadcosim.fmus.build import ensure_built
-from quadcosim.orchestrator.execution import Instances
-from quadcosim.orchestrator.fmu import read_fmu
+from quadcosim.orchestrator.engine.execution import Instances
+from quadcosim.orchestrator.fmi.fmu import read_fmu
 from quadcosim.verification.convergence import STATES, max_errors
 from quadcosim.verification.verify import cosimulate, group_errors, reference_for
 
@@ -77,7 +77,7 @@ def test_gyro_torque_is_jr_omega_times_the_rates(spinning):
 
 #: Largest errors against the reference in the hover recovery (1 ms, Gauss-Seidel, 2 s) with
 #: Iy = 1.5 Ix, measured: attitude 2.4e-4 rad, body rates 0.016 rad/s (as with Ix = Iy). The
-#: reference configures the body as the FMU does (fmus/interface): this holds the FMU's own layers.
+#: reference configures the body as the FMU does (quadcosim/fmus/interface): this holds the FMU's own layers.
 LIMITS = {"attitude [rad]": 1e-3, "body rates [rad/s]": 0.05}
 
 

@@ -17,9 +17,9 @@ import pytest
 from quadcosim.cli import main
 from quadcosim.fmus.build import ensure_built
 from quadcosim.orchestrator.errors import UserError
-from quadcosim.orchestrator.fmu import safe_extract
-from quadcosim.orchestrator.ssp import write_ssp
-from quadcosim.orchestrator.system import check_system
+from quadcosim.orchestrator.fmi.fmu import safe_extract
+from quadcosim.orchestrator.systems.ssp import write_ssp
+from quadcosim.orchestrator.systems.system import check_system
 from quadcosim.quadrotor.system import default_system
 from tests.support import faults
 from tests.support.cache import fresh_cache

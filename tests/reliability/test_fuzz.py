@@ -28,12 +28,12 @@ from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
 from quadcosim.api import load_scenario
-from quadcosim.orchestrator.checks import COMMON, KINDS
 from quadcosim.orchestrator.errors import UserError
-from quadcosim.orchestrator.run import RunOptions, prepare
-from quadcosim.orchestrator.scenario import TOP_KEYS
-from quadcosim.orchestrator.ssp import SSC, SSD, SSV, read_ssp, write_ssp
-from quadcosim.orchestrator.system import SystemCheckError, check_system
+from quadcosim.orchestrator.results.checks import COMMON, KINDS
+from quadcosim.orchestrator.runs.run import RunOptions, prepare
+from quadcosim.orchestrator.runs.scenario import TOP_KEYS
+from quadcosim.orchestrator.systems.ssp import SSC, SSD, SSV, read_ssp, write_ssp
+from quadcosim.orchestrator.systems.system import SystemCheckError, check_system
 from quadcosim.quadrotor import QUADROTOR
 from quadcosim.quadrotor.system import SYSTEM_FILE, WIRING, default_system
 from tests.support import faults

@@ -14,9 +14,9 @@ from hypothesis import example, given
 from hypothesis import strategies as st
 
 from quadcosim.orchestrator.errors import UserError
-from quadcosim.orchestrator.run import RunOptions, prepare
-from quadcosim.orchestrator.system import check_system
-from quadcosim.orchestrator.system_file import read_system
+from quadcosim.orchestrator.runs.run import RunOptions, prepare
+from quadcosim.orchestrator.systems.system import check_system
+from quadcosim.orchestrator.systems.system_file import read_system
 from quadcosim.quadrotor import QUADROTOR
 from quadcosim.quadrotor.system import WIRING
 from tests.reliability.test_fuzz import (
@@ -155,7 +155,7 @@ def test_arbitrary_system_files_raise_only_user_errors(content):
 def hover(tmp_path_factory):
     path = tmp_path_factory.mktemp("record") / "hover.toml"
     shutil.copyfile(QUADROTOR.scenarios()["hover"], path)
-    from quadcosim.orchestrator.scenario import load_scenario
+    from quadcosim.orchestrator.runs.scenario import load_scenario
 
     return load_scenario(path, QUADROTOR), QUADROTOR.default_system()
 

@@ -21,13 +21,13 @@ import numpy as np
 import pytest
 
 from quadcosim.api import load_scenario
-from quadcosim.orchestrator.algorithm import Adaptive, FixedStep
-from quadcosim.orchestrator.execution import Execution, Instances
-from quadcosim.orchestrator.fmu import read_fmu
-from quadcosim.orchestrator.observer import Observer, Recorder
-from quadcosim.orchestrator.run import RunOptions, execute, prepare
-from quadcosim.orchestrator.ssp import write_ssp
-from quadcosim.orchestrator.system import Connection, Endpoint, check_system
+from quadcosim.orchestrator.engine.algorithm import Adaptive, FixedStep
+from quadcosim.orchestrator.engine.execution import Execution, Instances
+from quadcosim.orchestrator.engine.observer import Observer, Recorder
+from quadcosim.orchestrator.fmi.fmu import read_fmu
+from quadcosim.orchestrator.runs.run import RunOptions, execute, prepare
+from quadcosim.orchestrator.systems.ssp import write_ssp
+from quadcosim.orchestrator.systems.system import Connection, Endpoint, check_system
 from quadcosim.quadrotor.system import default_system
 from tests.support import faults
 from tests.support.cache import fresh_cache
@@ -39,7 +39,7 @@ ADAPTIVE_STEPS = 1_000_000 if FULL else 10_000  # three FMU steps and a state sa
 CYCLES = 1_000 if FULL else 150
 #: What pythonfmu 0.7.0 itself keeps per fmi2Instantiate, at most: it re-executes the slave
 #: script, and the lists and strings it makes of the classes it finds there stay alive; with the
-#: class in the script, the class too (fmus/slaves/__init__.py). Measured, PYTHONFMU_LEAK_MEASURED.
+#: class in the script, the class too (quadcosim/fmus/slaves/__init__.py). Measured, PYTHONFMU_LEAK_MEASURED.
 PYTHONFMU_LEAK = (1024, 64)  # (malloc bytes, Python blocks) per instantiate
 PYTHONFMU_LEAK_MEASURED = (
     "about 40 Python blocks and under 100 B of malloc per instance (95-150 and 2.8-6 kB with the class "
@@ -387,7 +387,7 @@ def test_instantiate_free_cycles_of_a_pythonfmu_fmu_have_flat_memory(fmus, model
 #: script's namespace after each of 5 cycles.
 NAMESPACE_PROBE = """
 import sys
-from quadcosim.orchestrator.fmu import extract_fmu, read_fmu
+from quadcosim.orchestrator.fmi.fmu import extract_fmu, read_fmu
 from tests.reliability.test_runs import cycles
 info = read_fmu(sys.argv[1])
 for _ in range(5):
@@ -400,7 +400,7 @@ for _ in range(5):
 @pytest.mark.parametrize("model", faults.PYTHONFMU)
 def test_instantiations_never_release_the_slave_scripts_namespace(fmus, model):
     """pythonfmu 0.7.0 releases one reference to the script module's namespace that it never took
-    at every fmi2Instantiate; the script makes up for it (fmus/slaves/__init__.py). Without that the
+    at every fmi2Instantiate; the script makes up for it (quadcosim/fmus/slaves/__init__.py). Without that the
     namespace is freed within two instantiations and the host crashes: in a process of its own."""
     probe = subprocess.run(
         [sys.executable, "-c", NAMESPACE_PROBE, str(fmus[model])], capture_output=True, text=True, timeout=300
@@ -412,7 +412,7 @@ def test_instantiations_never_release_the_slave_scripts_namespace(fmus, model):
 
 @pytest.mark.parametrize("model", faults.PYTHONFMU)
 def test_reset_cycles_of_a_pythonfmu_fmu_have_flat_memory(fmus, model):
-    """What a sweep does between runs (sweep/worker.py): fmi2Reset, not a new instance."""
+    """What a sweep does between runs (quadcosim/sweep/worker.py): fmi2Reset, not a new instance."""
     info = read_fmu(fmus[model])
     slave = Instances().acquire("reset", info, 0.0, 1.0)
     slave.configure([v for v in info.inputs if v.type == "Real"], info.outputs)

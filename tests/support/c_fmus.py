@@ -11,7 +11,7 @@ on FMUs that are not ours.
     output -> input.
   - Motors (`build_motors`): only the contract of docs/fmu-variables.md's Propulsion (V1..V4 [V],
     phase, w1..w4 [rad/s], w1_0..w4_0 [rad/s]) with one fixed model (K, a) = (660, 19.24), V
-    clamped to [0, 12] V, the exact step of components/propulsion.py's motor_step.
+    clamped to [0, 12] V, the exact step of quadcosim/components/propulsion.py's motor_step.
 
 Each FMU is one small C model (c_fmus/<name>.c) over one skeleton of the FMI 2.0 co-simulation API
 (c_fmus/fmi2_cosimulation.c, c_fmus/model.h: every argument checked; errors answer fmi2Error with

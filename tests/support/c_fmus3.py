@@ -32,7 +32,7 @@ from pathlib import Path
 
 import fmpy
 
-from quadcosim.orchestrator.fmu3 import TYPES
+from quadcosim.orchestrator.fmi.fmu3 import TYPES
 from tests.support import c_fmus
 from tests.support.c_fmus import MODE_ITEMS, _c_string
 

@@ -2,9 +2,9 @@
 
 from __future__ import annotations
 
-from quadcosim.orchestrator.result import Result
-from quadcosim.orchestrator.run import Prepared, RunOptions, prepare
-from quadcosim.orchestrator.scenario import Scenario
+from quadcosim.orchestrator.results.result import Result
+from quadcosim.orchestrator.runs.run import Prepared, RunOptions, prepare
+from quadcosim.orchestrator.runs.scenario import Scenario
 from quadcosim.quadrotor import QUADROTOR
 from quadcosim.verification.convergence import max_errors
 from quadcosim.verification.verify import group_errors, reference_for

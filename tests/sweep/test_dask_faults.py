@@ -1,6 +1,6 @@
 """A sweep on a real Dask LocalCluster whose worker process is killed by its pid mid-sweep: the
 sweep finishes, the table holds every run exactly once (rerun on another worker, or failed with
-the reason), and the resume works after it (sweep/backends.py)."""
+the reason), and the resume works after it (quadcosim/sweep/backends.py)."""
 
 from __future__ import annotations
 
@@ -13,7 +13,7 @@ import time
 import pytest
 
 from quadcosim.api import load_scenario
-from quadcosim.orchestrator.run import RunOptions
+from quadcosim.orchestrator.runs.run import RunOptions
 from quadcosim.quadrotor import QUADROTOR
 from quadcosim.sweep.params import parse_param
 from quadcosim.sweep.runner import SweepOptions, run_sweep

@@ -4,8 +4,8 @@ import math
 
 import pytest
 
-from quadcosim.orchestrator.checks import Check
 from quadcosim.orchestrator.errors import UserError
+from quadcosim.orchestrator.results.checks import Check
 from quadcosim.sweep.params import parse_param, plan
 from quadcosim.sweep.table import Layout, Table, check_labels, format_value, parse_value
 

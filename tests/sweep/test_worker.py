@@ -3,10 +3,10 @@ and every run the same as on fresh instances."""
 
 import pytest
 
-from quadcosim.orchestrator.algorithm import make_algorithm
-from quadcosim.orchestrator.execution import Execution
-from quadcosim.orchestrator.observer import Recorder
-from quadcosim.orchestrator.system import Endpoint, System, check_system
+from quadcosim.orchestrator.engine.algorithm import make_algorithm
+from quadcosim.orchestrator.engine.execution import Execution
+from quadcosim.orchestrator.engine.observer import Recorder
+from quadcosim.orchestrator.systems.system import Endpoint, System, check_system
 from quadcosim.sweep.worker import ReusedInstances
 from tests.support.small_fmus import build_lag
 

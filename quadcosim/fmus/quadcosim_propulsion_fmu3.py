@@ -1,0 +1,17 @@
+"""Propulsion.fmu's FMI 3.0 slave script: the FMI 2.0 slave class behind an FMI 3.0 Block (quadcosim/fmus/fmi3/).
+
+pythonfmu3 imports this script once per process and finds the class by its line below, which must
+name Fmi3Slave. Its imports of `quadcosim.` are rewritten by quadcosim/fmus/build.py to the uniquely named
+package the FMU carries.
+"""
+
+from pythonfmu3 import Fmi3Slave
+
+from quadcosim.fmus.fmi3.block import Block
+from quadcosim.fmus.slaves.propulsion import Propulsion as Fmi2Propulsion
+
+
+class Propulsion(Block, Fmi3Slave):
+    """Propulsion.fmu (FMI 3.0): the FMI 2.0 slave of quadcosim/fmus/slaves/propulsion.py."""
+
+    slave = Fmi2Propulsion

@@ -1,0 +1,11 @@
+"""The generic co-simulation master: it knows no model.
+
+Its sub-packages are layers, each importing only those before it (tests/quadcosim/test_layers.py):
+
+    errors, text, compiled   one-line errors, aligned text, C sources compiled into the cache
+    results                  a run's result as data: Result, checks, files, figures, summaries
+    fmi                      what an FMU declares, and its instances (FMI 2.0 and 3.0)
+    systems                  systems (TOML, SSP), checked against their FMUs, bound to instances
+    engine                   algorithms, the compiled kernel, observers, manipulators, execution
+    runs                     scenarios, the application library, run() and Simulation
+"""

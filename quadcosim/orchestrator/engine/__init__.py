@@ -1,0 +1,1 @@
+"""The stepping engine: master algorithms, the compiled kernel, observers, manipulators, the execution."""

@@ -1,0 +1,387 @@
+"""Master algorithms: they move values between slaves and step them, nothing else.
+
+At the start and after every event, the coupled system is made consistent: the outputs of
+instances without feedthrough are those of their state, and the instances with feedthrough are
+given their inputs and asked for their outputs, in stepping order (`communicate`). Gauss-Seidel
+also does so at every communication point t_k. Then a step:
+  - Gauss-Seidel: in stepping order (coupling.py), each instance gets its inputs from the latest
+    outputs (of t_k+1 for the instances that already stepped), steps, and its outputs are read;
+  - Jacobi (libcosim's fixed-step algorithm): every instance, feedthrough ones included, gets its
+    inputs from the outputs read after the previous step, all step, all outputs are read. A
+    feedthrough instance's outputs are thus those of its inputs of t_k, seen by the others one
+    step later;
+  - adaptive: Gauss-Seidel steps with the step size chosen by step doubling: one step of H and two
+    of H/2 from the same saved FMU states; the difference of the exchanged variables, scaled by
+    atol + rtol |x|, is the error estimate. A step with error > 1 is rolled back through
+    fmi2SetFMUstate and retried smaller (`rejected_steps`). The two half steps are kept.
+Step multiples (fixed-step masters): an instance with multiple m steps every m-th macro step over
+m h, with its inputs held from its own communication point; its outputs change only at its own
+communication points (zero-order hold, like a digital controller sampled at 1/(m h)).
+
+Couplings (fixed-step masters): `constant` holds every input over the step, as above. With
+`derivatives`, the connections both ends can pass as ramps (coupling.py, `interpolate`) carry a
+value and a rate (fmi2SetRealInputDerivatives), the others are held. Each macro step then begins
+with the derivative pass at t_k: the instances without feedthrough, then those with, each in
+stepping order, get their inputs (Jacobi: every instance; Gauss-Seidel: those without
+feedthrough, the others had theirs in `communicate`), the rates of their ramps when every
+source's derivative is already fresh in the pass, and give their output derivatives
+(fmi2GetRealOutputDerivatives). So each derivative is that of the system at t_k: the body's
+accelerations use the rotor speeds' rates of t_k, which come from the voltages of t_k. Then:
+  - Gauss-Seidel: in stepping order, an instance whose source stepped already takes the secant
+    from its input's value at t_k to that source's new output; any other ramp is the tangent, the
+    source's derivative at t_k;
+  - Jacobi: every ramp is the tangent at t_k (an extrapolation), all step.
+An instance sets its rates once or twice a step (in the pass, and again before it steps when a
+secant or a derivative later in the pass changes them); each instance gets its derivatives once.
+Without a ramp in the system the plan is that of `constant`, call for call.
+"""
+
+from __future__ import annotations
+
+import math
+from math import lcm
+
+import numpy as np
+
+from ..errors import RunError, UserError
+from ..systems.coupling import Node, interpolate
+from .snapshot import Snapshot
+
+MASTERS = ("gauss-seidel", "jacobi", "adaptive")
+COUPLINGS = ("constant", "derivatives")
+
+
+class Algorithm:
+    """Common set-up: the nodes in stepping order and the macro step."""
+
+    name = ""
+    coupling = "constant"
+
+    def __init__(self):
+        self.nodes: list[Node] = []
+        self.rejected_steps = 0
+        self.steps = 0
+        self.interpolated: list[str] = []  # the connections passed as ramps (`derivatives`)
+
+    def setup(
+        self, nodes: list[Node], start: float, stop: float, step: float, multiples: dict[int, int]
+    ) -> None:
+        """Bind to the nodes (in stepping order); `multiples` maps node index to its step multiple."""
+        self.nodes = nodes
+        self.start, self.stop, self.step = start, stop, step
+        self.multiples = [multiples.get(node.index, 1) for node in nodes]
+
+    def initialize(self) -> None:
+        """After initialisation mode: read every output, then make the feedthrough consistent."""
+        for node in self.nodes:
+            node.slave.get_outputs()
+        self.communicate()
+
+    def communicate(self) -> None:
+        """Feedthrough instances at their communication point: set inputs, read outputs, in order."""
+        for node in self.nodes:
+            if node.feedthrough:
+                node.pull()
+                node.slave.set_inputs()
+                node.slave.get_outputs()
+
+    def do_step(self, t: float, limit: float) -> float:
+        """Advance the system from t (never beyond `limit`); returns the new time."""
+        raise NotImplementedError
+
+    def position(self) -> dict:
+        """The counters that say where the algorithm is (for `seek` after a restored state)."""
+        return {"steps": self.steps, "rejected_steps": self.rejected_steps}
+
+    def seek(self, position: dict) -> None:
+        """Back to a `position` taken before."""
+        self.__dict__.update(position)
+
+    def close(self) -> None:
+        """Free what the algorithm holds in the slaves (they are still alive)."""
+
+
+def _divides(span: float, step: float) -> bool:
+    n = round(span / step)
+    return n >= 1 and abs(n * step - span) <= 1e-9 * max(1.0, span)
+
+
+def whole_steps(start: float, stop: float, step: float) -> int:
+    """The number of fixed steps of `step` from `start` to `stop` [s]; UserError when it does not
+    divide the span, naming the nearest steps of two significant digits that do."""
+    span = stop - start
+    if _divides(span, step):
+        return round(span / step)
+    e = math.floor(math.log10(step))
+    fits = [c for d in (e - 2, e - 1, e) for k in range(10, 100) if _divides(span, c := float(f"{k}e{d}"))]
+    nearest = [f"{max(c for c in fits if c < step):g} s"] if any(c < step for c in fits) else []
+    nearest += [f"{min(c for c in fits if c > step):g} s"] if any(c > step for c in fits) else []
+    hint = f": a step of {' or '.join(nearest)} does" if nearest else ""
+    raise UserError(f"step {step:g} s does not divide {start:g}..{stop:g} s into whole steps{hint}")
+
+
+class FixedStep(Algorithm):
+    """Gauss-Seidel or Jacobi with a fixed macro step and per-instance step multiples.
+
+    The work of each macro step is precomputed per phase n mod lcm(multiples): `ops[p]`, the
+    plan, is what phase p does in order, entries (kind, node, step multiple) of the kinds "pull"
+    (the node's input copies), "set" (its fmi2Set* calls), "step" (its fmi2DoStep over its multiple
+    of the step) and "get" (its fmi2Get* calls); with the derivative coupling also "hold" (the
+    copies of the connections that are no ramps), "tangents" and "slopes" (the ramps' rates; a
+    slope's secant over the step), "rates" (fmi2SetRealInputDerivatives) and "derivatives"
+    (fmi2GetRealOutputDerivatives). An entry with a multiple is called with the time and its span
+    of the step. The Python path runs it as bound methods (`plan`, no look-ups in the step loop),
+    the compiled kernel (kernel.py) as C operations; a new kind of call per node is a new kind in
+    both.
+    """
+
+    def __init__(self, jacobi: bool = False, coupling: str = "constant"):
+        super().__init__()
+        if coupling not in COUPLINGS:
+            raise UserError(f"coupling {coupling!r}: expected one of {', '.join(COUPLINGS)}")
+        self.jacobi = jacobi
+        self.coupling = coupling
+        self.name = "jacobi" if jacobi else "gauss-seidel"
+
+    def setup(self, nodes, start, stop, step, multiples):
+        super().setup(nodes, start, stop, step, multiples)
+        if math.isinf(stop):  # no stop time: step as long as asked
+            n_steps = math.inf
+        else:
+            n_steps = whole_steps(start, stop, step)
+        self.n_steps = n_steps
+        self.n = 0
+        self.period = lcm(*self.multiples)
+        if self.period > 10_000:
+            raise UserError(f"step multiples {self.multiples} repeat only every {self.period} steps")
+        if self.coupling == "derivatives":
+            every = {node.index for node, m in zip(nodes, self.multiples) if m == 1}
+            self.interpolated = interpolate(nodes, every, self._stepped_before())
+        self._first, self._rated = self._derivative_pass()
+        self.ops = [self._phase(p) for p in range(self.period)]
+        self.plan = [tuple(_bound(kind, node, m) for kind, node, m in phase) for phase in self.ops]
+
+    def _stepped_before(self) -> dict[int, frozenset[int]]:
+        """Gauss-Seidel: per node, the nodes that step every macro step before it and are read at
+        once (their outputs are then those of t_k+1); Jacobi: none."""
+        if self.jacobi:
+            return {}
+        found, before = {}, set()
+        for node, m in zip(self.nodes, self.multiples):
+            found[node.index] = frozenset(before)
+            if not node.feedthrough and m == 1:
+                before.add(node.index)
+        return found
+
+    def _derivative_pass(self) -> tuple[list, set[int]]:
+        """The entries of the derivative pass that begins every macro step (none without ramps),
+        and the nodes that set their rates in it."""
+        joined = [n for n in self.nodes if n.ramps or n.differentiates]
+        entries, fresh, rated = [], set(), set()
+        for node in [n for n in joined if not n.feedthrough] + [n for n in joined if n.feedthrough]:
+            if self.jacobi or not node.feedthrough:
+                entries += [("pull", node, 0), ("set", node, 0)]
+            if node.ramps and node.differentiates and {p.source for p in node.ramps} <= fresh:
+                entries += [("tangents", node, 0), ("rates", node, 0)]
+                rated.add(node.index)
+            if node.differentiates:
+                entries.append(("derivatives", node, 0))
+                fresh.add(node.index)
+        return entries, rated
+
+    def _phase(self, p: int) -> tuple:
+        """The entries (kind, node, multiple) of macro steps n = p mod period, in order."""
+        pulls, steps, gets, after = list(self._first), [], [], []
+        joined = {node.index for kind, node, _ in self._first}
+        changed: set[int] = set()  # Gauss-Seidel: nodes whose outputs are already those of t_k+1
+        for k, node in enumerate(self.nodes):
+            m = self.multiples[k]
+            if p % m:
+                continue
+            read_now = not node.feedthrough and m == 1
+            # a ramp's rate from a derivative later in the pass, or a secant: set before the step
+            rates = (
+                [("slopes", node, 1), ("rates", node, 0)]
+                if node.ramps and (node.index not in self._rated or node.stepped)
+                else []
+            )
+            if self.jacobi:  # every input from the outputs read at t_k: all set before anyone steps
+                if node.index not in joined:
+                    pulls += [("pull", node, 0), ("set", node, 0)]
+                pulls += rates
+                steps.append(("step", node, m))
+                if m == 1:
+                    gets.append(("get", node, 0))
+            else:
+                if node.index in joined:  # inputs set in the pass; a ramp keeps its value of t_k
+                    if node.sources & changed and any(node.held):
+                        steps += [("hold", node, 0), ("set", node, 0)]
+                # feedthrough instances got their inputs in `communicate`; again only if a source moved on
+                elif not node.feedthrough or node.sources & changed:
+                    steps += [("pull", node, 0), ("set", node, 0)]
+                steps += rates
+                steps.append(("step", node, m))
+                if read_now:
+                    steps.append(("get", node, 0))
+                    changed.add(node.index)
+        q = (p + 1) % self.period
+        for k, node in enumerate(self.nodes):  # a slower instance's outputs change at its own next point
+            own = not node.feedthrough or self.jacobi
+            if own and self.multiples[k] > 1 and q % self.multiples[k] == 0:
+                after.append(("get", node, 0))
+        for k, node in enumerate(self.nodes):
+            if node.feedthrough and not self.jacobi and q % self.multiples[k] == 0:
+                after += [("pull", node, 0), ("set", node, 0), ("get", node, 0)]
+        return tuple(pulls + steps + gets + after)
+
+    def communicate(self) -> None:
+        for k, node in enumerate(self.nodes):
+            if node.feedthrough and self.n % self.multiples[k] == 0:
+                node.pull()
+                node.slave.set_inputs()
+                node.slave.get_outputs()
+
+    def position(self) -> dict:
+        return {**super().position(), "n": self.n}
+
+    def do_step(self, t: float, limit: float) -> float:
+        n, h = self.n, self.step
+        left = self.n_steps - n
+        for call, m in self.plan[n % self.period]:
+            if m:
+                call(t, h * m if m <= left else h * left)
+            else:
+                call()
+        self.n = n + 1
+        self.steps += 1
+        return self.start + self.n * h
+
+
+#: Each kind of entry: its method, of the node or of its slave.
+_METHODS = {
+    "pull": ("node", "pull"),
+    "set": ("slave", "set_inputs"),
+    "step": ("slave", "do_step"),
+    "get": ("slave", "get_outputs"),
+    "hold": ("node", "hold"),
+    "tangents": ("node", "tangents"),
+    "slopes": ("node", "slopes"),
+    "rates": ("slave", "set_rates"),
+    "derivatives": ("slave", "get_derivatives"),
+}
+
+
+def _bound(kind: str, node: Node, m: int) -> tuple:
+    """(the bound method, the step multiple or 0) of one entry of the plan."""
+    owner, method = _METHODS[kind]
+    return getattr(node if owner == "node" else node.slave, method), m
+
+
+class Adaptive(Algorithm):
+    """Gauss-Seidel with the communication step chosen by step doubling and rollback of rejects."""
+
+    name = "adaptive"
+
+    def __init__(
+        self, rtol: float = 1e-4, atol: float = 1e-6, min_step: float = 1e-7, max_step: float | None = None
+    ):
+        super().__init__()
+        self.rtol, self.atol, self.min_step, self.max_step = rtol, atol, min_step, max_step
+        self.snapshot: Snapshot | None = None  # made by setup
+
+    def setup(self, nodes, start, stop, step, multiples):
+        if any(m != 1 for m in multiples.values()):
+            raise UserError(
+                "the adaptive master steps every instance together: step multiples need "
+                "--master gauss-seidel or jacobi"
+            )
+        missing = [n.slave.name for n in nodes if not n.slave.info.can_get_and_set_state]
+        if missing:
+            raise UserError(
+                "--master adaptive rolls back rejected steps through fmi2GetFMUstate/fmi2SetFMUstate, which "
+                + ", ".join(
+                    f"{name} ({next(n.slave.info.label() for n in nodes if n.slave.name == name)})"
+                    for name in missing
+                )
+                + " does not offer (canGetAndSetFMUstate is false); use --master gauss-seidel or jacobi"
+            )
+        super().setup(nodes, start, stop, step, multiples)
+        self.h = step
+        self.max_step = self.max_step or 100.0 * step
+        self.snapshot = Snapshot(nodes)
+        links = [(src, i) for node in nodes for _, _, src, i, *_ in node.copies + node.conversions]
+        self.watch = []  # (view of a Real output buffer, indices of its connected outputs)
+        for node in nodes:
+            real = node.slave.output_batch("Real")
+            used = sorted({i for src, i in links if real is not None and src is real.values})
+            if used:
+                self.watch.append((np.ctypeslib.as_array(real.values), np.array(used)))
+
+    def position(self) -> dict:
+        return {**super().position(), "h": self.h}
+
+    def close(self) -> None:
+        if self.snapshot is not None:
+            self.snapshot.free()
+
+    def _gauss_seidel(self, t: float, h: float):
+        for node in self.nodes:
+            if not node.feedthrough:
+                node.pull()
+                node.slave.set_inputs()
+            node.slave.do_step(t, h)
+            if not node.feedthrough:
+                node.slave.get_outputs()
+        self.communicate()
+
+    def _exchanged(self):
+        return np.concatenate([view[idx] for view, idx in self.watch]) if self.watch else np.zeros(0)
+
+    def do_step(self, t: float, limit: float) -> float:
+        while True:
+            H = min(self.h, limit - t)
+            landing = limit - (t + H) < 1e-3 * H  # do not leave a sliver before the limit
+            if landing:
+                H = limit - t
+            self.snapshot.save()
+            self._gauss_seidel(t, H)
+            big = self._exchanged()
+            self.snapshot.restore(t)
+            self._gauss_seidel(t, H / 2)
+            self._gauss_seidel(t + H / 2, H / 2)
+            small = self._exchanged()
+            scale = self.atol + self.rtol * np.maximum(np.abs(big), np.abs(small))
+            error = float(np.max(np.abs(big - small) / scale)) if big.size else 0.0
+            if not math.isfinite(error):
+                error = math.inf
+            factor = 0.9 / math.sqrt(error) if error > 0 else 2.0  # the local coupling error is O(H^2)
+            if error <= 1.0:
+                self.h = min(self.max_step, H * min(2.0, factor))
+                self.steps += 1
+                return limit if landing else t + H
+            if H <= self.min_step:
+                raise RunError(
+                    f"adaptive master: error estimate {error:.3g} x tolerance at t = {t:.9g} s with the "
+                    f"smallest step {self.min_step:g} s"
+                )
+            self.snapshot.restore(t)
+            self.rejected_steps += 1
+            self.h = max(self.min_step, H * max(0.2, factor))
+
+
+def make_algorithm(
+    master: str, rtol: float = 1e-4, atol: float = 1e-6, coupling: str = "constant"
+) -> Algorithm:
+    """The algorithm of a --master name and a --coupling (the adaptive master's is constant)."""
+    if master == "gauss-seidel":
+        return FixedStep(jacobi=False, coupling=coupling)
+    if master == "jacobi":
+        return FixedStep(jacobi=True, coupling=coupling)
+    if master == "adaptive":
+        if coupling != "constant":
+            raise UserError(
+                "--master adaptive holds every input constant over its trial steps: --coupling "
+                f"{coupling} needs --master gauss-seidel or jacobi"
+            )
+        return Adaptive(rtol=rtol, atol=atol)
+    raise UserError(f"master {master!r}: expected one of {', '.join(MASTERS)}")

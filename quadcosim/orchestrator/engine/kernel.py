@@ -1,0 +1,356 @@
+"""The compiled stepping loop (kernel.c): the fixed-step plan run for many steps at a time in C.
+
+Optional. `library()` compiles kernel.c on first use with the C compiler (`$CC`, else `cc`) into
+the per-user cache, `<cache>/kernel/<hash of the source>/`, and loads it through ctypes; without a
+compiler, or when the compilation fails, it is None and every run takes the Python path. The
+environment variable QUADCOSIM_KERNEL chooses: `off` (the Python path always), `on` (the kernel
+must build: an error otherwise), unset or `auto` (the kernel when it builds).
+
+`Kernel.bind` takes a FixedStep algorithm whose plan (quadcosim/orchestrator/engine/algorithm.py) holds only what
+kernel.c knows: FMI 2.0 slaves (quadcosim/orchestrator/fmi/slave.py) exchanging Reals, Integers, Booleans and
+Strings, unit conversions of Reals. Anything else (an FMI 3.0 slave, the adaptive master, a plan
+entry of a kind it does not know) gives None, and the run takes the Python path. Strings read are
+copied at once into buffers the kernel keeps per String output batch, freed with the batch; when
+the recorder keeps Strings the kernel returns at every point, where the recorder copies them.
+Both paths make the same FMI calls with the same arguments in the same order, so their results
+are the same bit for bit (tests/orchestrator/test_kernel.py runs both).
+
+`Kernel.advance` returns to Python at every point where Python has work to do: an event, an
+observer's next point (`Observer.next_point`: progress reports, an output grid, a paced run's
+every point), a full block of the recorder, Ctrl-C (the SIGINT flag of the execution is read before
+every step) and at least every 20 ms of wall time; a failed call is raised as the Python path
+raises it, after the points before it were observed. The recorder's rows are written by the
+loop; the one of the last point of a call is left for the recorder to keep (`Recorder.observe`),
+so that an event applied there is in it.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import hashlib
+import math
+import os
+import weakref
+from pathlib import Path
+
+from ..compiled import build_library
+from ..errors import UserError
+from ..fmi.slave import Slave
+from .observer import Recorder
+
+SOURCE = Path(__file__).resolve().parent / "kernel.c"
+ENVIRONMENT_VARIABLE = "QUADCOSIM_KERNEL"
+MAX_CALL_NS = 20_000_000  # wall time of one call at most (then Ctrl-C is seen even without Python)
+(
+    OP_COPY_REAL,
+    OP_COPY_INT,
+    OP_CONVERT,
+    OP_SET,
+    OP_GET,
+    OP_STEP,
+    OP_COPY_TEXT,
+    OP_GET_TEXT,
+    OP_RATES,
+    OP_DERIVATIVES,
+    OP_SECANT,
+) = range(11)
+
+
+class Texts(ctypes.Structure):
+    _fields_ = [
+        ("text", ctypes.POINTER(ctypes.c_void_p)),
+        ("size", ctypes.POINTER(ctypes.c_size_t)),
+        ("n", ctypes.c_int64),
+    ]
+
+
+class Op(ctypes.Structure):
+    _fields_ = [
+        ("kind", ctypes.c_int32),
+        ("slave", ctypes.c_int32),
+        ("multiple", ctypes.c_int64),
+        ("fn", ctypes.c_void_p),
+        ("component", ctypes.c_void_p),
+        ("vr", ctypes.c_void_p),
+        ("count", ctypes.c_size_t),
+        ("values", ctypes.c_void_p),
+        ("source", ctypes.c_void_p),
+        ("target_index", ctypes.c_int64),
+        ("source_index", ctypes.c_int64),
+        ("factor", ctypes.c_double),
+        ("offset", ctypes.c_double),
+        ("texts", ctypes.POINTER(Texts)),
+        ("orders", ctypes.c_void_p),
+        ("base", ctypes.c_void_p),
+        ("base_index", ctypes.c_int64),
+    ]
+
+
+class Part(ctypes.Structure):
+    _fields_ = [("source", ctypes.c_void_p), ("offset", ctypes.c_int64), ("size", ctypes.c_int64)]
+
+
+class Run(ctypes.Structure):
+    _fields_ = [
+        ("ops", ctypes.POINTER(Op)),
+        ("phases", ctypes.POINTER(ctypes.c_int64)),
+        ("period", ctypes.c_int64),
+        ("start", ctypes.c_double),
+        ("step", ctypes.c_double),
+        ("n_steps", ctypes.c_int64),
+        ("block", ctypes.c_void_p),
+        ("row_size", ctypes.c_int64),
+        ("rows", ctypes.c_int64),
+        ("row", ctypes.c_int64),
+        ("parts", ctypes.POINTER(Part)),
+        ("n_parts", ctypes.c_int64),
+        ("record", ctypes.c_int32),
+        ("commit_each", ctypes.c_int32),
+        ("stop_at", ctypes.c_double),
+        ("event_at", ctypes.c_double),
+        ("end", ctypes.c_double),
+        ("max_ns", ctypes.c_int64),
+        ("sigint", ctypes.POINTER(ctypes.c_int)),
+        ("n", ctypes.c_int64),
+        ("time", ctypes.c_double),
+        ("time_ns", ctypes.POINTER(ctypes.c_int64)),
+        ("slave_time", ctypes.POINTER(ctypes.c_double)),
+        ("done", ctypes.c_int64),
+        ("written", ctypes.c_int32),
+        ("failed_op", ctypes.c_int64),
+        ("status", ctypes.c_int32),
+    ]
+
+
+_LOADED: dict[str, object] = {}  # the source's hash -> the loaded library (or the reason it is not)
+#: The String copies of each String output batch the kernel reads (freed with the batch).
+_TEXTS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
+def library():
+    """The kernel's library (ctypes.PyDLL), compiled and loaded on first use; None when it cannot be had or
+    QUADCOSIM_KERNEL=off. With QUADCOSIM_KERNEL=on, a kernel that does not build is a UserError."""
+    choice = os.environ.get(ENVIRONMENT_VARIABLE, "auto").strip().lower()
+    if choice not in ("auto", "on", "off"):
+        raise UserError(f"{ENVIRONMENT_VARIABLE}={choice!r}: expected auto, on or off")
+    if choice == "off":
+        return None
+    digest = hashlib.sha256(SOURCE.read_bytes()).hexdigest()
+    if digest not in _LOADED:
+        try:
+            # PyDLL: the loop holds the GIL, so that a pythonfmu FMU's call finds it taken by its thread
+            dll = ctypes.PyDLL(str(build_library(SOURCE)))
+            advance = dll.qc_advance
+            advance.argtypes, advance.restype = [ctypes.POINTER(Run)], ctypes.c_int
+            dll.qc_texts_free.argtypes, dll.qc_texts_free.restype = [ctypes.POINTER(Texts)], None
+            _LOADED[digest] = dll
+        except OSError as error:
+            _LOADED[digest] = " ".join(str(error).split())
+    found = _LOADED[digest]
+    if isinstance(found, str):
+        if choice == "on":
+            raise UserError(f"{ENVIRONMENT_VARIABLE}=on, but the stepping kernel does not build: {found}")
+        return None
+    return found
+
+
+def _address(array) -> int:
+    return ctypes.addressof(array)
+
+
+class Kernel:
+    """A FixedStep plan bound to kernel.c, with the recorder it writes."""
+
+    @classmethod
+    def bind(cls, algorithm, observers, sigint) -> Kernel | None:
+        """The kernel for this execution, or None: no kernel, or a plan it cannot run."""
+        plan = getattr(algorithm, "ops", None)
+        if plan is None:
+            return None
+        slaves = [node.slave for node in algorithm.nodes]
+        recorders = [o for o in observers if isinstance(o, Recorder)]
+        if any(type(s) is not Slave for s in slaves) or len(recorders) > 1:
+            return None
+        dll = library()
+        if dll is None:
+            return None
+        index = {id(s): k for k, s in enumerate(slaves)}
+        try:
+            phases = [
+                [op for kind, node, m in phase for op in _ops(dll, kind, node, m, index[id(node.slave)])]
+                for phase in plan
+            ]
+        except _Unsupported:
+            return None
+        return cls(dll.qc_advance, algorithm, slaves, recorders[0] if recorders else None, sigint, phases)
+
+    def __init__(self, advance, algorithm, slaves, recorder: Recorder | None, sigint, phases: list[list]):
+        self._advance = advance
+        self.algorithm, self.slaves, self.recorder = algorithm, slaves, recorder
+        # Strings recorded: back to Python at every point, where the recorder copies them
+        self._every_point = recorder is not None and recorder.has_texts
+        ops = [op for phase in phases for op in phase]
+        starts = [0]
+        for phase in phases:
+            starts.append(starts[-1] + len(phase))
+        self._ops = (Op * max(1, len(ops)))(*(op for op, _ in ops))
+        self._phases = (ctypes.c_int64 * len(starts))(*starts)
+        self._time_ns = (ctypes.c_int64 * len(slaves))()
+        self._slave_time = (ctypes.c_double * len(slaves))()
+        self._functions = [(slaves[op.slave], function) for op, function in ops]  # what a failure names
+        run = self.run = Run()
+        run.ops, run.phases, run.period = self._ops, self._phases, algorithm.period
+        run.start, run.step = algorithm.start, algorithm.step
+        run.n_steps = -1 if algorithm.n_steps == float("inf") else algorithm.n_steps
+        run.max_ns, run.sigint = MAX_CALL_NS, ctypes.pointer(sigint.flag)
+        run.time_ns, run.slave_time = self._time_ns, self._slave_time
+        if recorder is not None:
+            block, row_size, parts, commit_each = recorder.layout()
+            self._block = (ctypes.c_char * len(block)).from_buffer(block)  # kept: the loop writes it
+            self._parts = (Part * max(1, len(parts)))(*(Part(a, o, s) for a, o, s in parts))
+            run.block, run.row_size, run.rows = _address(self._block), row_size, recorder.chunk_rows
+            run.parts, run.n_parts = self._parts, len(parts)
+            run.record, run.commit_each = 1, int(commit_each)
+        self._failure: tuple | None = None  # a failed call after steps that were returned first
+
+    def advance(self, t: float, end: float, event_at: float, stop_at: float) -> float | None:
+        """Steps from t [s] while t < end, up to the first point at or past `event_at` or `stop_at`
+        (or a full recorder block, Ctrl-C, 20 ms); the point reached, None when Ctrl-C came before
+        any step. A failed call raises what Slave raises for it (SlaveError, Terminated)."""
+        if self._failure is not None:
+            slave, function, status = self._failure
+            self._failure = None
+            slave.failed(function, status)
+        run, algorithm, slaves, recorder = self.run, self.algorithm, self.slaves, self.recorder
+        if self._every_point:
+            stop_at = -math.inf
+        run.time, run.end, run.event_at, run.stop_at, run.n = t, end, event_at, stop_at, algorithm.n
+        for k, slave in enumerate(slaves):
+            self._slave_time[k] = slave.time
+            self._time_ns[k] = 0
+        if recorder is not None:
+            run.row = recorder.slot()
+        status = self._advance(run)
+        done = run.done
+        algorithm.n = run.n
+        algorithm.steps += done
+        for k, slave in enumerate(slaves):
+            slave.time = self._slave_time[k]
+            slave.time_ns += self._time_ns[k]
+        if recorder is not None:
+            recorder.written(run.row, bool(run.written))
+        if status:
+            failure = (*self._functions[run.failed_op], status)
+            if not done:
+                failure[0].failed(*failure[1:])
+            self._failure = failure  # raised at the next call, once the points before it are observed
+        return run.time if done else None
+
+
+#: The copy of an element of each FMI 2.0 value type (fmi2Real, fmi2Integer and fmi2Boolean, fmi2String).
+_COPY = {ctypes.c_double: OP_COPY_REAL, ctypes.c_int: OP_COPY_INT, ctypes.c_char_p: OP_COPY_TEXT}
+
+
+def _copy_kind(dst, src) -> int:
+    """The operation that copies an element of array `src` into one of `dst`."""
+    if dst._type_ is not src._type_ or dst._type_ not in _COPY:
+        raise _Unsupported
+    return _COPY[dst._type_]
+
+
+def _texts(dll, batch) -> Texts:
+    """The String copies of a String output batch, made once and freed with the batch."""
+    texts = _TEXTS.get(batch)
+    if texts is None:
+        n = batch.n
+        texts = Texts((ctypes.c_void_p * n)(), (ctypes.c_size_t * n)(), n)
+        weakref.finalize(batch, dll.qc_texts_free, texts)
+        _TEXTS[batch] = texts
+    return texts
+
+
+def _ops(dll, kind: str, node, m: int, slave: int) -> list[tuple[Op, str]]:
+    """The kernel's operations of one entry of the plan, (kind, node, step multiple), each with the
+    FMI function it calls."""
+    s = node.slave
+    if kind in ("pull", "hold", "tangents"):
+        copies, conversions = {
+            "pull": (node.copies, node.conversions),
+            "hold": node.held,
+            "tangents": node.rate_links,
+        }[kind]
+        return _moves(slave, copies, conversions)
+    if kind == "slopes":
+        copies, conversions, secants = node.slope_links
+        found = _moves(slave, copies, conversions)
+        for rates, k, dst, j, src, i, factor, offset in secants:
+            op, _ = _copy(OP_SECANT, slave, rates, k, src, i, factor, offset)
+            op.multiple, op.base, op.base_index = m, _address(dst), j
+            found.append((op, "secant"))
+        return found
+    if kind in ("rates", "derivatives"):
+        code = OP_RATES if kind == "rates" else OP_DERIVATIVES
+        return [
+            (_call(code, slave, s, name, b, orders=_address(orders)), name)
+            for b, orders, name in s.ordered_calls(kind)
+        ]
+    if kind == "step":
+        fn = _fn(s.function("fmi2DoStep"))
+        return [(Op(kind=OP_STEP, slave=slave, multiple=m, fn=fn, component=s.component), "fmi2DoStep")]
+    if kind not in ("set", "get"):
+        raise _Unsupported
+    found = []
+    for b, name in s.batched_calls(kind):
+        op = _call(OP_SET if kind == "set" else OP_GET, slave, s, name, b)
+        if kind == "get" and b.type == "String":
+            op.kind, op.texts = OP_GET_TEXT, ctypes.pointer(_texts(dll, b))
+        elif b.values._type_ not in _COPY:
+            raise _Unsupported
+        found.append((op, name))
+    return found
+
+
+def _call(code: int, slave: int, s: Slave, name: str, batch, **more) -> Op:
+    """The operation of one FMI call `name` of slave `s` over a batch's value references and values."""
+    return Op(
+        kind=code,
+        slave=slave,
+        fn=_fn(s.function(name)),
+        component=s.component,
+        vr=_address(batch.vr),
+        count=batch.n,
+        values=_address(batch.values),
+        **more,
+    )
+
+
+def _moves(slave: int, copies: tuple, conversions: tuple) -> list[tuple[Op, str]]:
+    """The operations of value copies (target, j, source, i) and conversions (..., factor, offset)."""
+    found = [_copy(_copy_kind(dst, src), slave, dst, j, src, i) for dst, j, src, i in copies]
+    for dst, j, src, i, factor, offset in conversions:
+        if dst._type_ is not ctypes.c_double or src._type_ is not ctypes.c_double:
+            raise _Unsupported
+        found.append(_copy(OP_CONVERT, slave, dst, j, src, i, factor, offset))
+    return found
+
+
+def _copy(code: int, slave: int, dst, j: int, src, i: int, factor=1.0, offset=0.0) -> tuple[Op, str]:
+    op = Op(
+        kind=code,
+        slave=slave,
+        values=_address(dst),
+        source=_address(src),
+        target_index=j,
+        source_index=i,
+        factor=factor,
+        offset=offset,
+    )
+    return op, "copy"
+
+
+class _Unsupported(Exception):
+    """A plan entry kernel.c cannot run."""
+
+
+def _fn(function) -> int:
+    return ctypes.cast(function, ctypes.c_void_p).value

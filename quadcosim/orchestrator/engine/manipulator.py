@@ -1,0 +1,46 @@
+"""Manipulators change values while a run goes on; the scenario manager applies timed events."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from ..fmi.slave import Slave
+from ..systems.system import Endpoint
+
+
+@dataclass(frozen=True)
+class Event:
+    """At `time` [s], set `target` (an input or a tunable parameter) to `value`."""
+
+    time: float
+    target: Endpoint
+    value: object
+
+
+class ScenarioManager:
+    """Applies events in time order at the first communication point at or after their time.
+
+    Fixed-step masters meet an event at the first grid point t >= time (to within 1e-9 of a
+    step); the adaptive master shortens its step to land on it exactly (`next_time`).
+    """
+
+    def __init__(self, events: list[Event]):
+        self.events = sorted(events, key=lambda e: e.time)
+        self.applied = 0
+        self.next_time = self.events[0].time if self.events else math.inf
+
+    def start(self, slaves: dict[str, Slave], step: float) -> None:
+        self.slaves = slaves
+        self.slack = 1e-9 * step
+
+    def due(self, t: float) -> bool:
+        return t >= self.next_time - self.slack
+
+    def apply(self, t: float) -> None:
+        """Apply every event due at t."""
+        while self.applied < len(self.events) and t >= self.events[self.applied].time - self.slack:
+            event = self.events[self.applied]
+            self.slaves[event.target.instance].set_value(event.target.variable, event.value)
+            self.applied += 1
+        self.next_time = self.events[self.applied].time if self.applied < len(self.events) else math.inf

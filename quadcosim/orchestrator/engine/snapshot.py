@@ -1,0 +1,48 @@
+"""A snapshot of the coupled system: every slave's FMU state and the master's exchange buffers.
+
+The adaptive master saves one before each trial step and restores it to retry; a Simulation
+(quadcosim/orchestrator/runs/simulation.py) saves one when its user asks for the state. A save frees the
+states of the save before, which no rollback can need any more, and `free` frees the last.
+
+The old state is freed rather than handed back to fmi2GetFMUstate for reuse, which FMI 2.0 allows:
+pythonfmu 0.7.0's fmi2GetFMUstate overwrites the pointer with a new state and never releases the
+one it was given, so reuse would keep every state ever saved (docs/reliability.md, "Long runs").
+"""
+
+from __future__ import annotations
+
+import ctypes
+
+from ..systems.coupling import Node
+
+
+class Snapshot:
+    """FMU states (fmi2GetFMUstate) of the nodes' slaves and copies of their value buffers."""
+
+    def __init__(self, nodes: list[Node]):
+        self.nodes = nodes
+        self.states = [None] * len(nodes)
+        buffers = [b.values for node in nodes for b in node.slave.inputs + node.slave.outputs]
+        self.buffers = [(b, type(b)(), ctypes.sizeof(b)) for b in buffers]
+
+    def save(self) -> None:
+        """Every slave's state now, and the exchange buffers; the states saved before are freed."""
+        self.free()
+        for k, node in enumerate(self.nodes):
+            self.states[k] = node.slave.get_state()
+        for live, copy, size in self.buffers:
+            ctypes.memmove(copy, live, size)
+
+    def restore(self, t: float) -> None:
+        """Every slave back to its saved state, which was taken at communication point t [s]."""
+        for k, node in enumerate(self.nodes):
+            node.slave.set_state(self.states[k], t)
+        for live, copy, size in self.buffers:
+            ctypes.memmove(live, copy, size)
+
+    def free(self) -> None:
+        """fmi2FreeFMUstate of every saved state (the slaves must still be alive)."""
+        for k, node in enumerate(self.nodes):
+            if self.states[k] is not None:
+                node.slave.free_state(self.states[k])
+                self.states[k] = None

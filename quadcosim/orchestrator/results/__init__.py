@@ -1,0 +1,1 @@
+"""A run's result as data (no FMI code): Result, its outcome, checks, files, figures and summaries."""

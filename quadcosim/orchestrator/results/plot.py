@@ -1,0 +1,265 @@
+"""The figure of a result: its library's panels against time, or its first outputs.
+
+Each panel is a row: the whole run and, when its curves do nearly all their moving early (98 % of
+their total variation within the first 40 % of the run), a zoom on that transient beside it.
+Curves differ in colour and line style, so that coincident traces stay visible; setpoints are
+thin dotted lines; the scenario's checks are drawn where they apply (a final value's target and
+tolerance, bounds, a settling band from the settling time on, marked); saturated stretches are
+shaded. A failed run's figure says why and marks where it stopped.
+"""
+
+from __future__ import annotations
+
+import math
+import textwrap
+from pathlib import Path
+
+import numpy as np
+from matplotlib.figure import Figure
+from matplotlib.lines import Line2D
+from matplotlib.patches import Patch
+
+from .checks import CheckResult
+from .figures import Panel
+from .result import Result
+
+#: (line style, width) of a panel's curves, in order: solid, dashed, dash-dot, dotted.
+STYLES = (("-", 2.4), ((0, (5, 2)), 1.9), ((0, (7, 2, 1.5, 2)), 1.5), ((0, (1, 1.4)), 2.1))
+#: A panel gets a zoom when 98 % of its curves' variation is done within this fraction of the run.
+TRANSIENT = 0.4
+SETPOINT = dict(color="0.35", linewidth=1.0, linestyle=(0, (1, 2)))
+SATURATED = dict(color="tab:red", alpha=0.18, linewidth=0)
+FAILED = "tab:red"
+
+
+def plot_result(
+    result: Result, path: Path | None = None, reference: dict | None = None, dpi: int = 110
+) -> Figure:
+    """The panels of `result.panels` that have a recorded curve (else up to 8 outputs in one
+    panel), against time [s]; with `reference` (column -> values on `result.time`), each curve's
+    reference as a thin black dashed line over it. Written to `path` when given. Returns the
+    matplotlib Figure, made without pyplot: the caller's backend (a notebook's) is left alone."""
+    t, columns = result.time, result.columns
+    panels = [p for p in result.panels if any(name in columns for name, _ in p.curves)]
+    if not panels:
+        panels = [Panel("Outputs", "value [SI]", tuple((n, n) for n in list(columns)[:8]))]
+    zooms = [_transient_end(t, [columns[n] for n, _ in p.curves if n in columns]) for p in panels]
+    fig = Figure(figsize=(11, 1.2 + 2.7 * len(panels)), layout="constrained")
+    grid = fig.add_gridspec(len(panels), 2, width_ratios=(2.3, 1) if any(zooms) else (1, 0.001))
+    first = None
+    for row, (panel, zoom) in enumerate(zip(panels, zooms)):
+        whole = fig.add_subplot(grid[row, 0] if zoom else grid[row, :], sharex=first)
+        first = first or whole
+        _draw(whole, panel, result, reference)
+        whole.set_title(panel.title, loc="left", fontsize="medium")
+        whole.legend(
+            handles=_legend(whole, panel, result, reference),
+            loc="lower right",
+            bbox_to_anchor=(1.0, 1.0),
+            ncol=8,
+            frameon=False,
+            fontsize="x-small",  # beside the title, not over it
+            handlelength=2.6,
+            handletextpad=0.5,
+            columnspacing=1.2,
+        )
+        right = whole
+        if zoom:
+            right = fig.add_subplot(grid[row, 1])
+            _draw(right, panel, result, reference)
+            right.set_xlim(t[0], zoom)
+            _fit_y(right, panel, result, zoom)
+            right.set_title(f"first {zoom - t[0]:g} s", loc="left", fontsize="medium")
+        if panel.secondary is not None:
+            label, factor = panel.secondary
+            axis = right.secondary_yaxis("right", functions=(_times(factor), _times(1 / factor)))
+            axis.set_ylabel(label)
+        if row == len(panels) - 1:
+            whole.set_xlabel("time [s]")
+            right.set_xlabel("time [s]")
+    if len(t) > 1:
+        first.set_xlim(t[0], t[-1])
+    fig.suptitle(textwrap.fill(f"{result.name}: {result.description}", 120), fontsize="medium")
+    if not result.complete:
+        end = result.outcome.end_time or 0.0
+        for ax in fig.axes:
+            ax.axvline(end, color=FAILED, linewidth=1.3)
+        failed = textwrap.fill(f"FAILED at t = {end:.6g} s: {result.error}", 130)
+        fig.supxlabel(failed, color=FAILED, fontsize="small", ha="center")
+    if path is not None:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fig.savefig(path, dpi=dpi)
+    return fig
+
+
+def _times(factor: float):
+    return lambda v: v * factor
+
+
+def _transient_end(t: np.ndarray, curves: list[np.ndarray]) -> float | None:
+    """The end of the zoom on a panel's transient [s], or None when its curves move until late."""
+    if len(t) < 3 or not curves:
+        return None
+    done = t[0]
+    for x in curves:
+        x = np.asarray(x, dtype=float)
+        variation = np.cumsum(np.abs(np.diff(x)))
+        if not math.isfinite(variation[-1]) or variation[-1] <= 1e-12 * (1 + np.max(np.abs(x))):
+            continue  # a flat curve has no transient
+        done = max(done, t[1 + np.searchsorted(variation, 0.98 * variation[-1])])
+    span = t[-1] - t[0]
+    if done <= t[0] or done - t[0] > TRANSIENT * span:
+        return None
+    return float(t[0] + _nice(1.5 * (done - t[0])))
+
+
+def _nice(x: float) -> float:
+    """The smallest of 1, 1.5, 2, 3, 5 times a power of ten that is >= x."""
+    e = 10.0 ** math.floor(math.log10(x))
+    return next(m * e for m in (1, 1.5, 2, 3, 5, 10) if m * e >= x)
+
+
+def _draw(ax, panel: Panel, result: Result, reference: dict | None) -> None:
+    t, columns, s = result.time, result.columns, panel.scale
+    marker = "o" if len(t) < 3 else None  # a run that failed at once: its points must show
+    drawn = [(k, name) for k, (name, _) in enumerate(panel.curves) if name in columns]
+    for k, name in drawn:
+        style, width = STYLES[k % len(STYLES)]
+        ax.plot(t, columns[name] * s, color=f"C{k}", linestyle=style, linewidth=width, marker=marker)
+    for _, name in drawn:
+        if reference is not None and name in reference:
+            ax.plot(t, reference[name] * s, color="k", linewidth=0.7, linestyle=(0, (3, 3)))
+    for trace in _setpoints(panel, result):
+        ax.plot(t, trace * s, **SETPOINT)
+    low, high = _limits(panel, result)
+    for start, end in _saturated(t, [columns[name] for _, name in drawn], low, high):
+        ax.axvspan(start, end, **SATURATED)
+    settling = 0  # settling times are labelled one below the other
+    for k, name in drawn:
+        for check in result.checks:
+            if check.check.variable == name:
+                _mark(ax, check, t, columns[name], s, f"C{k}", 1.0 - 0.09 * settling)
+                settling += check.check.kind == "settling"
+    ax.set_ylabel(panel.ylabel)
+    ax.grid(True, alpha=0.3)
+
+
+def _legend(ax, panel: Panel, result: Result, reference: dict | None) -> list:
+    """The curves' entries and one for each kind of mark the panel shows."""
+    handles = [
+        Line2D([], [], color=f"C{k}", linestyle=style, linewidth=width, label=label)
+        for k, ((name, label), (style, width)) in enumerate(zip(panel.curves, STYLES * len(panel.curves)))
+        if name in result.columns
+    ]
+    if reference is not None:
+        handles.append(Line2D([], [], color="k", linewidth=0.7, linestyle=(0, (3, 3)), label="reference"))
+    if _setpoints(panel, result):
+        handles.append(Line2D([], [], **SETPOINT, label="setpoint"))
+    if any(isinstance(c, Patch) and c.get_alpha() == SATURATED["alpha"] for c in ax.patches):
+        low, high = _limits(panel, result)
+        unit = panel.ylabel.rpartition("[")[2].rstrip("]") if "[" in panel.ylabel else ""
+        levels = " or ".join(f"{v * panel.scale:g} {unit}".strip() for v in (low, high) if math.isfinite(v))
+        handles.append(Patch(**SATURATED, label=f"at {levels}"))
+    if any(getattr(a, "_check", False) for a in ax.get_children()):
+        handles.append(Line2D([], [], color="0.3", linewidth=0.9, linestyle="--", label="check"))
+    return handles
+
+
+def _setpoints(panel: Panel, result: Result) -> list[np.ndarray]:
+    """The distinct setpoint traces of a panel's curves [SI], each on `result.time`."""
+    traces: list[np.ndarray] = []
+    for name, _ in panel.curves:
+        if name not in result.columns or name not in panel.setpoints:
+            continue
+        variable, default = panel.setpoints[name]
+        trace = _history(result, variable, default)
+        if not any(np.array_equal(trace, other) for other in traces):
+            traces.append(trace)
+    return traces
+
+
+def _history(result: Result, variable: str, default: float) -> np.ndarray:
+    """A variable on `result.time`: its recorded column, else its start value and events [SI]."""
+    if variable in result.columns:
+        return np.asarray(result.columns[variable], dtype=float)
+    start = result.settings.get("start_values", {}).get(variable, default)
+    trace = np.full(len(result.time), float(start))
+    for event in sorted(result.settings.get("events", []), key=lambda e: e["time"]):
+        if event["set"] == variable:
+            trace[result.time >= event["time"] - 1e-12] = float(event["value"])
+    return trace
+
+
+def _limits(panel: Panel, result: Result) -> tuple[float, float]:
+    """A panel's saturation levels [SI] ((-inf, inf) when it has none)."""
+    if panel.limits is None:
+        return -math.inf, math.inf
+    values = result.settings.get("start_values", {})
+    low, high = (float(values.get(b[0], b[1])) if isinstance(b, tuple) else float(b) for b in panel.limits)
+    return low, high
+
+
+def _saturated(t: np.ndarray, curves: list[np.ndarray], low: float, high: float) -> list[tuple[float, float]]:
+    """The stretches [s] where any curve sits at `low` or `high`."""
+    if not curves or len(t) < 2 or not (math.isfinite(low) or math.isfinite(high)):
+        return []
+    tol = 1e-9 * max(1.0, *(abs(v) for v in (low, high) if math.isfinite(v)))
+    at = np.zeros(len(t), dtype=bool)
+    for x in curves:
+        at |= (x <= low + tol) | (x >= high - tol)
+    changes = np.r_[0, np.flatnonzero(np.diff(at.astype(np.int8))) + 1, len(t)]
+    return [(float(t[a]), float(t[min(b, len(t) - 1)])) for a, b in zip(changes[:-1], changes[1:]) if at[a]]
+
+
+def _mark(ax, c: CheckResult, t: np.ndarray, x: np.ndarray, scale: float, color: str, top: float) -> None:
+    """Draw what check `c` expects of the curve x: target and tolerance, bounds, settling band (its
+    time labelled at height `top`, a fraction of the axes)."""
+    check, L = c.check, c.check.limits
+    a = t[0] if check.after is None else check.after
+    b = t[-1] if check.before is None else min(check.before, t[-1])
+    style = dict(color=color, linewidth=0.9, linestyle="--", alpha=0.9)
+    marks = []
+    if check.kind == "final":
+        marks.append(
+            ax.errorbar(b, L["target"] * scale, yerr=L["tolerance"] * scale, color=color, capsize=5, fmt="_")
+        )
+    elif check.kind in ("min", "max", "mean"):
+        marks += [ax.hlines(L[k] * scale, a, b, **style) for k in ("above", "below") if L[k] is not None]
+    elif check.kind in ("max_abs", "drift"):
+        centre = 0.0 if check.kind == "max_abs" else float(np.interp(a, t, x))
+        span = np.ptp(x) if len(x) else 0.0
+        if L["below"] >= 0.02 * span > 0:  # a band narrower than the curve's line would hide it
+            marks += [ax.hlines((centre + s * L["below"]) * scale, a, b, **style) for s in (-1, 1)]
+    elif check.kind == "settling" and math.isfinite(c.value):
+        end = float(np.interp(b, t, x))
+        width = L["band"] * abs(float(np.interp(a, t, x)) - end)
+        settled = a + c.value
+        band = ax.fill_between(
+            [settled, b], (end - width) * scale, (end + width) * scale, color=color, alpha=0.15
+        )
+        line = ax.axvline(settled, color=color, linewidth=1.0, linestyle=(0, (4, 2)))
+        label = ax.annotate(
+            f"{c.value:.3g} s",
+            (settled, top),
+            xycoords=("data", "axes fraction"),
+            xytext=(3, -3),
+            textcoords="offset points",
+            ha="left",
+            va="top",
+            color=color,
+            fontsize="x-small",
+        )
+        marks += [band, line, label]
+    for mark in marks:
+        mark._check = True
+
+
+def _fit_y(ax, panel: Panel, result: Result, until: float) -> None:
+    """The zoom's y range: its curves within the zoomed time, with a margin."""
+    keep = result.time <= until + 1e-12
+    values = [result.columns[n][keep] * panel.scale for n, _ in panel.curves if n in result.columns]
+    values += [trace[keep] * panel.scale for trace in _setpoints(panel, result)]
+    if values:
+        low, high = min(float(np.min(v)) for v in values), max(float(np.max(v)) for v in values)
+        margin = 0.08 * (high - low) or 0.05 * max(abs(high), 1e-12)
+        ax.set_ylim(low - margin, high + margin)

@@ -1,0 +1,142 @@
+"""A run's result in memory: time, columns with units, checks, settings and the run's figures.
+
+Writers take it (quadcosim/orchestrator/results/files.py: CSV, JSON; quadcosim/orchestrator/results/plot.py: PNG); nothing is
+written unless asked. `result["body.phi"]` is a column, `result.time` the communication points.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from .checks import CheckResult
+from ..errors import UserError
+from .outcome import Outcome
+from .figures import Body, Panel
+
+
+@dataclass
+class Result:
+    """What one run computed, complete or not (then `complete` is False and `error` says why)."""
+
+    name: str
+    description: str
+    time: np.ndarray  # communication points [s]
+    columns: dict[str, np.ndarray]  # `instance.variable` -> values at `time`
+    units: dict[str, str | None]  # "time" and each column -> unit (None: none declared)
+    outcome: Outcome
+    checks: list[CheckResult] = field(default_factory=list)
+    settings: dict = field(default_factory=dict)
+    panels: tuple[Panel, ...] = ()  # the figure's layout; () plots the first outputs
+    body: Body | None = None  # how to draw it in 3D (its library's); None: it cannot be
+    #: `--estimate-error` (quadcosim/orchestrator/results/richardson.py): method, order, finer_step [s] and max_abs,
+    #: `instance.variable` -> the estimated largest error [its unit]; or failed, why; {} if not asked
+    error_estimate: dict = field(default_factory=dict)
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        if name == "time":
+            return self.time
+        try:
+            return self.columns[name]
+        except KeyError:
+            instance = name.partition(".")[0]
+            close = [n for n in self.columns if n.startswith(f"{instance}.")][:12]
+            known = f"{instance} has {', '.join(close)}" if close else f"columns: {', '.join(self.columns)}"
+            raise KeyError(f"{name!r} is not a recorded column; {known}") from None
+
+    def __contains__(self, name: str) -> bool:
+        return name == "time" or name in self.columns
+
+    def __repr__(self) -> str:
+        # One line: the generated repr printed every array in full (a notebook's `r` filled pages).
+        span = f"t = {self.time[0]:g}..{self.time[-1]:g} s, " if len(self.time) else ""
+        state = "complete" if self.complete else f"incomplete: {self.error}"
+        passed = sum(c.passed is True for c in self.checks)
+        checks = f", {passed} of {len(self.checks)} checks passed" if self.checks else ""
+        size = f"{len(self.time)} points, {len(self.columns)} columns"
+        return f"<Result {self.name!r}: {span}{size}, {state}{checks}>"
+
+    @property
+    def complete(self) -> bool:
+        return self.outcome.complete
+
+    @property
+    def error(self) -> str | None:
+        return self.outcome.error
+
+    @property
+    def passed(self) -> bool:
+        """Complete, and no check failed (a check the run cannot judge is not judged)."""
+        return self.outcome.complete and all(c.passed is not False for c in self.checks)
+
+    @property
+    def figures(self) -> dict:
+        """The run's figures, as the JSON's `figures` section."""
+        o = self.outcome
+        figures = {
+            "wall_time_s": o.wall_time_s,
+            "steps": o.steps,
+            "rejected_steps": o.rejected_steps,
+            "time_per_fmu_s": o.time_per_fmu_s,
+            "complete": o.complete,
+            "end_time_s": o.end_time,
+        }
+        if not o.complete:
+            figures["error"] = o.error
+        if o.ended:
+            figures["ended"] = o.ended
+        if o.real_time_lag_s is not None:
+            figures["real_time_lag_s"] = o.real_time_lag_s
+        return figures
+
+    def to_pandas(self):
+        """A pandas DataFrame indexed by time [s], one column per output (pandas must be installed)."""
+        try:
+            import pandas
+        except ImportError:
+            raise ImportError("Result.to_pandas needs pandas: pip install pandas") from None
+        return pandas.DataFrame(self.columns, index=pandas.Index(self.time, name="time"))
+
+    def plot(self, path: str | Path | None = None):
+        """The run's figure (a matplotlib Figure); also written as a PNG when `path` is given."""
+        from .plot import plot_result
+
+        return plot_result(self, None if path is None else Path(path))
+
+    def plot3d(self, path: str | Path | None = None):
+        """The flight in 3D, the trajectory with the body at six instants spread over what happens
+        (quadcosim/orchestrator/results/view3d.py): a matplotlib Figure, also written as a PNG when `path` is given."""
+        from .view3d import plot3d
+
+        return plot3d(self.time, self.columns, self._body(), path and Path(path), self._title())
+
+    def animate(
+        self,
+        path: str | Path,
+        fps: float = 20.0,
+        speed: float = 1.0,
+        until: float | None = None,
+        progress=None,
+    ) -> Path:
+        """The flight as an animation, a .gif (Pillow) or .mp4 (ffmpeg) at `path`: `speed`
+        simulated seconds a second, `fps` frames a second, up to `until` [s] (view3d.animate)."""
+        from .view3d import animate
+
+        body, title = self._body(), self._title()
+        return animate(self.time, self.columns, body, Path(path), title, fps, speed, until, progress=progress)
+
+    def _body(self) -> Body:
+        if self.body is None:
+            raise UserError(f"{self.name}: no 3D view, its library describes no body to draw")
+        return self.body
+
+    def _title(self) -> str:
+        return f"{self.name}: {self.description}" if self.description else self.name
+
+    def save(self, folder: str | Path, plot: bool = True, parquet: bool = False) -> dict[str, Path]:
+        """NAME.csv, NAME.json (and NAME.png, NAME.parquet) in `folder`: {"csv": path, ...}."""
+        from .files import save
+
+        return save(self, Path(folder), plot, parquet)

@@ -1,0 +1,1 @@
+"""Runs: scenarios, the application library, run() and the Simulation you step yourself."""

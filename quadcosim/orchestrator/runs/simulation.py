@@ -1,0 +1,224 @@
+"""A co-simulation you step yourself: from a notebook, a learning loop, a test.
+
+    with Simulation("system.ssp", step=1e-3, start_values={"body.z0": 1.0}) as sim:
+        sim.advance(0.5)                      # to t = 0.5 s
+        sim.set("controller.phi_ref", 0.1)    # an input or a tunable parameter, now
+        saved = sim.get_state()
+        sim.step(100)                         # 100 communication steps
+        print(sim.time, sim.get("body.phi"))
+        sim.set_state(saved)                  # back to t = 0.5 s, the later points forgotten
+        result = sim.result()                 # what was recorded so far, as a Result
+
+The FMUs are instantiated and initialised when the Simulation is made, and freed by `close`
+(or at the end of the `with` block). A failing FMU raises RunError; the Simulation then takes
+no more steps. Ctrl-C during `advance` stops at the next communication point and raises
+`Interrupted` (a RunError), after which stepping may go on.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+
+from ..engine.algorithm import make_algorithm
+from ..engine.execution import Execution, Interrupted
+from ..engine.manipulator import Event, ScenarioManager
+from ..engine.observer import Recorder
+from ..engine.snapshot import Snapshot
+from ..errors import RunError, UserError
+from ..results.result import Result
+from ..systems.system import CheckedSystem, Endpoint, System, check_system, check_values, lookup
+from .library import NONE, Library
+from .run import read_any_system
+
+
+class State:
+    """A saved state of a Simulation: the FMU states, the exchange buffers, the master's counters."""
+
+    def __init__(self, snapshot: Snapshot, time: float, position: dict, rows: int):
+        self.snapshot, self.time, self.position, self.rows = snapshot, time, position, rows
+
+
+def checked_system(
+    system: CheckedSystem | System | str | Path, replace: dict | None = None, library: Library = NONE
+) -> CheckedSystem:
+    """A checked system from a checked one, a System, or the path of a TOML system file or an SSP
+    archive (`library` resolves a system file's `quadcosim:NAME` FMUs); with replacements."""
+    if isinstance(system, CheckedSystem) and not replace:
+        return system
+    if isinstance(system, CheckedSystem):
+        system = system.system
+    if isinstance(system, (str, Path)):
+        system = read_any_system(system, library)
+    for instance, fmu in (replace or {}).items():
+        system = system.replace(instance, fmu)
+    return check_system(system)
+
+
+class Simulation:
+    """A system instantiated and initialised, stepped on request; every output recorded."""
+
+    #: Resolves a system file's `quadcosim:NAME` FMUs (quadcosim.Simulation: the quadrotor's).
+    library: Library = NONE
+
+    def __init__(
+        self,
+        system: CheckedSystem | System | str | Path,
+        *,
+        master: str = "gauss-seidel",
+        step: float = 1e-3,
+        start: float = 0.0,
+        stop: float | None = None,
+        start_values: dict[str, object] | None = None,
+        replace: dict[str, str | Path] | None = None,
+        multiples: dict[str, int] | None = None,
+        events: list[Event] | None = None,
+        rtol: float = 1e-4,
+        atol: float = 1e-6,
+        name: str = "simulation",
+        coupling: str = "constant",
+    ):
+        """`system`: a checked system, a System, or an SSP archive; `master`: gauss-seidel, jacobi
+        or adaptive; `step` [s]: the communication step (the first one, adaptive); `stop` [s]:
+        the stop time the FMUs are told (None: none); `start_values`: `instance.variable` ->
+        value, set before initialisation, after the system's own (an SSP's parameter bindings);
+        `multiples`: instance -> step multiple, over the system file's;
+        `replace`: instance -> another FMU file; `events`: values set when their time is reached,
+        as a scenario's [[events]]; `coupling`: constant or derivatives (algorithm.py)."""
+        self.checked = checked_system(system, replace, self.library)
+        self.name = name
+        infos = self.checked.infos
+        values: dict[Endpoint, object] = {}  # the system's own (an SSP's bindings), then the caller's
+        for instance, parameters in self.checked.system.parameters.items():
+            given = {f"{instance}.{k}": v for k, v in parameters.items()}
+            values.update(check_values(given, infos, "system"))
+        values.update(check_values(dict(start_values or {}), infos, "start value"))
+        algorithm = make_algorithm(master, rtol, atol, coupling)
+        self._recorder = Recorder()
+        self._execution = Execution(
+            self.checked,
+            algorithm,
+            start,
+            stop,
+            step,
+            values,
+            {**self.checked.system.multiples, **(multiples or {})},
+            [self._recorder],
+            ScenarioManager(list(events or [])),
+        )
+        self._states: list[State] = []
+        self._failed: RunError | None = None
+        try:
+            self._execution.initialize()
+        except BaseException:
+            self._execution.close()
+            raise
+        self._driven = {link.connection.target for link in self.checked.links}
+
+    # -- the clock ----------------------------------------------------------------------------
+    @property
+    def time(self) -> float:
+        """The communication point reached [s]."""
+        return self._execution.time
+
+    def advance(self, until: float) -> float:
+        """Step to the communication point at or just past `until` [s]; returns the time reached."""
+        self._usable()
+        execution = self._execution
+        try:
+            with execution.sigint:
+                return execution.advance(until)
+        except RunError as error:
+            if isinstance(error, Interrupted):  # after Ctrl-C, stepping may go on:
+                execution.sigint.requested = False  # the next advance must not stop at once
+            else:
+                self._failed = error
+                execution.fail(error)
+            raise
+
+    def step(self, n: int = 1) -> float:
+        """Take `n` communication steps of the step size; returns the time reached."""
+        if not (isinstance(n, int) and n >= 1):
+            raise UserError(f"step({n!r}): the number of steps must be a whole number >= 1")
+        return self.advance(self.time + n * self._execution.step)
+
+    # -- values -------------------------------------------------------------------------------
+    def get(self, name: str):
+        """The current value of any variable `instance.variable` (float, int, bool or str)."""
+        self._usable()
+        end = Endpoint.parse(name, "get")
+        lookup(end, self.checked.infos, "get")
+        return self._execution.slaves[end.instance].get_value(end.variable)
+
+    def set(self, name: str, value) -> None:
+        """Set an input or a tunable parameter now, as a scenario's event: the outputs that depend
+        on it follow, and the point recorded at this time shows the new values."""
+        self._usable()
+        (end, typed), = check_values({name: value}, self.checked.infos, "set", tunable=True).items()
+        if end in self._driven:
+            raise UserError(f"set: {end} is driven through a connection")
+        self._execution.slaves[end.instance].set_value(end.variable, typed)
+        self._execution.algorithm.communicate()
+        self._recorder.truncate(self._recorder.rows - 1)  # the point now holds the new values,
+        self._recorder.observe(self.time)  # as after an event of a scenario
+
+    # -- states -------------------------------------------------------------------------------
+    def get_state(self) -> State:
+        """The whole co-simulation's state now (every FMU must offer canGetAndSetFMUstate)."""
+        self._usable()
+        missing = [n for n, info in self.checked.infos.items() if not info.can_get_and_set_state]
+        if missing:
+            raise UserError(f"get_state: {', '.join(missing)} cannot save its state (canGetAndSetFMUstate)")
+        snapshot = Snapshot(self._execution.nodes)
+        snapshot.save()
+        state = State(snapshot, self.time, self._execution.algorithm.position(), self._recorder.rows)
+        self._states.append(state)
+        return state
+
+    def set_state(self, state: State) -> None:
+        """Back to a state of this Simulation; the points recorded after it are forgotten."""
+        self._usable()
+        if state not in self._states:
+            raise UserError("set_state: that state was not saved by this Simulation (or was freed)")
+        state.snapshot.restore(state.time)
+        algorithm, outcome = self._execution.algorithm, self._execution.outcome
+        algorithm.seek(state.position)
+        # the figures follow the restored counters at once, not at the next advance
+        outcome.steps, outcome.rejected_steps = algorithm.steps, algorithm.rejected_steps
+        self._execution.time = outcome.end_time = state.time
+        self._recorder.truncate(state.rows)
+
+    def free_state(self, state: State) -> None:
+        """Free a saved state's FMU states (`close` frees every state left)."""
+        if state in self._states:
+            self._states.remove(state)
+            state.snapshot.free()
+
+    # -- the result and the end -----------------------------------------------------------------
+    def result(self) -> Result:
+        """Every output recorded so far (the start, then each communication point)."""
+        time, columns = self._recorder.columns()
+        outcome = dataclasses.replace(self._execution.outcome, complete=self._failed is None)
+        return Result(self.name, "", time, columns, dict(self._recorder.units), outcome)
+
+    def close(self) -> None:
+        """Free the saved states and every FMU instance; safe to call twice."""
+        if self._execution.closed:
+            return
+        for state in self._states:
+            state.snapshot.free()  # nothing is called on an instance that can take no more calls
+        self._states.clear()
+        self._execution.outcome.complete = self._failed is None
+        self._execution.close()
+
+    def _usable(self) -> None:
+        if self._failed is not None:
+            raise RunError(f"the simulation failed at t = {self.time:.9g} s: {self._failed}")
+        if self._execution.closed:
+            raise RunError("the simulation is closed")
+
+    def __enter__(self) -> Simulation:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()

@@ -1,0 +1,315 @@
+"""A system: named FMU instances, the connections between their variables, and start values.
+
+`check_system()` reads every FMU's modelDescription and checks the wiring before anything runs;
+each problem is one line that names the connection or variable:
+  errors: an unknown instance or variable, a connection that is not output -> input, a type
+  mismatch, a unit mismatch without a declared conversion, an input with two sources, a start
+  value that the variable does not take;
+  noted: the inputs no connection drives (`unconnected`; a run warns of those nothing sets).
+Unit conversion follows SSP 1.0: when the two units differ and both have a BaseUnit with the same
+exponents, the value is converted; a connection's declared linear transformation
+(target = factor * source + offset) is applied after that, or alone when the units are not
+convertible or the connection suppresses unit conversion.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from ..errors import UserError
+from ..fmi.fmu import FmuInfo, Variable, read_fmu
+from ..fmi.fmu3 import value_type
+
+
+@dataclass(frozen=True)
+class Endpoint:
+    """One variable of one instance, written `instance.variable`."""
+
+    instance: str
+    variable: str
+
+    def __str__(self) -> str:
+        return f"{self.instance}.{self.variable}"
+
+    @classmethod
+    def parse(cls, text: str, origin: str = "") -> Endpoint:
+        """Split `instance.variable` at the first dot (variable names may contain dots)."""
+        instance, dot, variable = str(text).partition(".")
+        if not dot or not instance or not variable:
+            where = f"{origin}: " if origin else ""
+            raise UserError(f"{where}{text!r} is not of the form INSTANCE.VARIABLE")
+        return cls(instance, variable)
+
+
+@dataclass(frozen=True)
+class Connection:
+    """source (an output) -> target (an input), with an optional declared linear transformation."""
+
+    source: Endpoint
+    target: Endpoint
+    factor: float | None = None  # declared: target = factor * source + offset
+    offset: float = 0.0
+    suppress_unit_conversion: bool = False
+
+    def __str__(self) -> str:
+        return f"{self.source} -> {self.target}"
+
+
+@dataclass
+class System:
+    """FMU instances (name -> FMU file, in declaration order), connections, start values and step
+    multiples."""
+
+    name: str
+    instances: dict[str, Path]
+    connections: list[Connection]
+    parameters: dict[str, dict[str, object]] = field(default_factory=dict)  # instance -> variable -> value
+    multiples: dict[str, int] = field(default_factory=dict)  # instance -> step multiple
+
+    def replace(self, instance: str, fmu: str | Path) -> System:
+        """A copy where `instance` runs another FMU (the connections are re-checked on use)."""
+        if instance not in self.instances:
+            raise UserError(
+                f"replace {instance}=...: no instance {instance!r} (instances: {', '.join(self.instances)})"
+            )
+        path = Path(fmu)
+        if not path.is_file():
+            raise UserError(f"replace {instance}={fmu}: no such FMU file")
+        return dataclasses.replace(self, instances={**self.instances, instance: path})
+
+
+@dataclass(frozen=True)
+class Link:
+    """A checked connection with its effective conversion (target = factor * source + offset)."""
+
+    connection: Connection
+    type: str  # "Real", "Integer" (Enumerations too), "Boolean" or "String"
+    factor: float = 1.0
+    offset: float = 0.0
+
+    @property
+    def converts(self) -> bool:
+        return self.factor != 1.0 or self.offset != 0.0
+
+
+@dataclass
+class CheckedSystem:
+    """A system whose wiring passed `check_system`: the FMU descriptions and the resolved links."""
+
+    system: System
+    infos: dict[str, FmuInfo]
+    links: list[Link]
+    unconnected: list[Endpoint]  # inputs no connection drives, in declaration order
+
+    @property
+    def warnings(self) -> list[str]:
+        """The unconnected inputs the system's own start values do not set, each in one line."""
+        return unset_inputs(
+            self, {Endpoint(i, v) for i, values in self.system.parameters.items() for v in values}
+        )
+
+
+class SystemCheckError(UserError):
+    """The wiring has errors; `problems` holds one line per error."""
+
+    def __init__(self, problems: list[str]):
+        super().__init__("\n".join(problems))
+        self.problems = problems
+
+
+def _kind(variable: Variable) -> str:
+    return variable.kind
+
+
+def _unit_conversion(
+    c: Connection, src: Variable, dst: Variable, src_info: FmuInfo, dst_info: FmuInfo
+) -> tuple[float, float] | str:
+    """(factor, offset) taking the source's value into the target's unit, or why there is none."""
+    declared = (c.factor, c.offset) if c.factor is not None else None
+    if src.unit == dst.unit or src.unit is None or dst.unit is None or c.suppress_unit_conversion:
+        return declared or (1.0, 0.0)
+    su, du = src_info.units.get(src.unit), dst_info.units.get(dst.unit)
+    if su is not None and du is not None and su.exponents is not None and su.exponents == du.exponents:
+        factor, offset = su.factor / du.factor, (su.offset - du.offset) / du.factor
+        if declared:
+            return declared[0] * factor, declared[0] * offset + declared[1]
+        return factor, offset
+    if declared:
+        return declared
+    return f"connection {c}: unit {src.unit} does not match {dst.unit} and no conversion is declared"
+
+
+def check_values(
+    values: dict[str, object], infos: dict[str, FmuInfo], origin: str, tunable: bool = False
+) -> dict[Endpoint, object]:
+    """Check start values (or, with `tunable`, values set during the run) by name; typed result.
+
+    `values` maps `instance.variable` to a value: a Python number, bool or str of the variable's
+    type, or a string to parse (from the command line). UserError names `origin` and the variable.
+    """
+    result = {}
+    for name, value in values.items():
+        end = Endpoint.parse(name, origin)
+        variable = lookup(end, infos, origin)
+        if tunable and not variable.tunable:
+            raise UserError(
+                f"{origin}: {end} is a {variable.variability} {variable.causality}; only inputs and "
+                "tunable parameters can change during a run"
+            )
+        if not tunable and not variable.settable:
+            raise UserError(f"{origin}: {end} is {_article(variable.causality)} and takes no start value")
+        if variable.shape:
+            raise UserError(f"{origin}: {end} is an array ({_elements(variable)}); arrays cannot be set")
+        result[end] = coerce(variable, value, f"{origin}: {end}")
+    return result
+
+
+def lookup(end: Endpoint, infos: dict[str, FmuInfo], origin: str) -> Variable:
+    """The variable `end` names; UserError naming `origin` when there is no such instance or variable."""
+    if end.instance not in infos:
+        raise UserError(f"{origin}: no instance {end.instance!r} (instances: {', '.join(infos)})")
+    info = infos[end.instance]
+    if end.variable not in info.variables:
+        raise UserError(f"{origin}: {info.label()} ({end.instance}) has no variable {end.variable!r}")
+    return info.variables[end.variable]
+
+
+def coerce(variable: Variable, value, where: str):
+    """`value` as the Python type of the variable (float, int, bool, str; bytes for an FMI 3.0 Binary,
+    given as hexadecimal text); UserError naming `where`."""
+    kind = _kind(variable)
+    if kind == "Binary":
+        try:
+            return bytes.fromhex(value) if isinstance(value, str) else bytes(value)
+        except (TypeError, ValueError):
+            raise UserError(f"{where} is Binary; {value!r} is not hexadecimal bytes") from None
+    if isinstance(value, str) and kind != "String":
+        text = value.strip()
+        try:
+            if kind == "Real":
+                value = float(text)
+            elif kind == "Integer":
+                value = int(text)
+            elif text.lower() in ("true", "1", "false", "0"):
+                value = text.lower() in ("true", "1")
+            else:
+                raise ValueError
+        except ValueError:
+            raise UserError(f"{where} is {variable.type}; {value!r} is not one") from None
+    ok = {
+        "Real": isinstance(value, (int, float)) and not isinstance(value, bool),
+        "Integer": isinstance(value, int) and not isinstance(value, bool),
+        "Boolean": isinstance(value, bool),
+        "String": isinstance(value, str),
+    }.get(kind, False)
+    if not ok:
+        raise UserError(f"{where} is {variable.type}; {value!r} is not one")
+    if kind == "Real":
+        value = float(value)
+        if not math.isfinite(value):
+            raise UserError(f"{where} = {value!r} is not finite")
+    if kind == "Integer":
+        if variable.type in ("Integer", "Enumeration"):  # FMI 2.0: fmi2Integer is a C int, 32 bits
+            low, high = -(2**31), 2**31 - 1
+        else:
+            low, high = value_type(variable.type).low, value_type(variable.type).high
+        if not low <= value <= high:
+            raise UserError(f"{where} = {value!r} is outside {variable.type}'s range {low}..{high}")
+    return value
+
+
+def check_system(system: System) -> CheckedSystem:
+    """Read every FMU and check the wiring and start values; SystemCheckError lists every error."""
+    errors: list[str] = []
+    infos: dict[str, FmuInfo] = {}
+    for name, path in system.instances.items():
+        try:
+            infos[name] = read_fmu(path)
+        except UserError as error:
+            errors.append(f"instance {name}: {error}")
+    if errors:
+        raise SystemCheckError(errors)
+    links, sources = [], {}
+    for c in system.connections:
+        problem = None
+        ends = []
+        for end, role in ((c.source, "output"), (c.target, "input")):
+            if end.instance not in infos:
+                problem = f"connection {c}: no instance {end.instance!r} (instances: {', '.join(infos)})"
+                break
+            info = infos[end.instance]
+            variable = info.variables.get(end.variable)
+            if variable is None:
+                problem = f"connection {c}: {info.label()} ({end.instance}) has no variable {end.variable!r}"
+                break
+            if variable.causality != role:
+                problem = f"connection {c}: {end} is {_article(variable.causality)}, not {_article(role)}"
+                break
+            if variable.shape:
+                problem = (
+                    f"connection {c}: {end} is an array ({_elements(variable)}); arrays are recorded, "
+                    "not connected"
+                )
+                break
+            ends.append(variable)
+        if problem is None:
+            src, dst = ends
+            if not value_type(dst.type).holds(value_type(src.type)):
+                problem = (
+                    f"connection {c}: type {src.type} of {c.source} does not match {dst.type} of {c.target}"
+                )
+        if problem is None and _kind(ends[0]) == "Real":
+            conversion = _unit_conversion(
+                c, ends[0], ends[1], infos[c.source.instance], infos[c.target.instance]
+            )
+            if isinstance(conversion, str):
+                problem = conversion
+            else:
+                links.append(Link(c, "Real", *conversion))
+        elif problem is None:
+            if c.factor is not None:
+                problem = f"connection {c}: a linear transformation needs Real variables"
+            else:
+                links.append(Link(c, _kind(ends[0])))
+        if problem:
+            errors.append(problem)
+        elif c.target in sources:
+            errors.append(f"input {c.target} has two sources: {sources[c.target]} and {c.source}")
+        else:
+            sources[c.target] = c.source
+    for name, values in system.parameters.items():
+        try:
+            check_values({f"{name}.{k}": v for k, v in values.items()}, infos, f"system {system.name}")
+        except UserError as error:
+            errors.append(str(error))
+    if errors:
+        raise SystemCheckError(errors)
+    unconnected = [
+        Endpoint(name, v.name)
+        for name, info in infos.items()
+        for v in info.inputs
+        if Endpoint(name, v.name) not in sources
+    ]
+    return CheckedSystem(system, infos, links, unconnected)
+
+
+def unset_inputs(checked: CheckedSystem, set_by_run: set[Endpoint]) -> list[str]:
+    """One line for each input that no connection drives and the run does not set."""
+    lines = []
+    for end in checked.unconnected:
+        if end not in set_by_run:
+            start = checked.infos[end.instance].variables[end.variable].start
+            holds = f"its start value {start}" if start is not None else "the value its FMU gives it"
+            lines.append(f"input {end} is not connected and nothing sets it: it holds {holds}")
+    return lines
+
+
+def _elements(variable: Variable) -> str:
+    return f"{' x '.join(map(str, variable.shape))} elements"
+
+
+def _article(word: str) -> str:
+    return ("an " if word[0] in "aeiou" else "a ") + word

@@ -1,0 +1,216 @@
+"""Systems as TOML files a person can write: instances, connections, start values, step multiples.
+
+    name = "loop"                          # optional (default: the file's stem)
+
+    [instances.gain]
+    fmu = "Gain.fmu"                       # a path relative to this file, or "quadcosim:NAME"
+    step_multiple = 1                      # optional: it steps every m-th communication step
+    [instances.gain.start]                 # optional start values of its variables, SI units
+    k = -1.0
+
+    [instances.lag]
+    fmu = "lib/Lag.fmu"
+
+    [[connections]]                        # output -> input
+    from = "gain.y"
+    to = "lag.u"
+    factor = 2.0                           # optional, SSP's linear transformation:
+    offset = 0.5                           #   to = factor * from + offset
+    suppress_unit_conversion = false       # optional
+
+    connections may also be written `connections = [["lag.y", "gain.u"], ...]`.
+
+`quadcosim:NAME` names one of the FMUs of the application's library (the quadrotor's:
+quadcosim:Controller, quadcosim:Propulsion, quadcosim:RigidBody), built on first use; that is
+how the default system (quadcosim/quadrotor/system.toml) names them. `write_system` writes any System back
+as such a file. Every mistake is a UserError naming the file, the line where it can, and the key.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+from collections.abc import Callable, Mapping
+from pathlib import Path
+
+from ..errors import UserError
+from .system import Connection, Endpoint, System
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover
+    import tomli as tomllib
+
+#: The prefix of an FMU that the library provides by name.
+LIBRARY_FMU = "quadcosim:"
+#: Built-in FMUs by name, as a library gives them (built on first use).
+Fmus = Callable[[], Mapping[str, Path]]
+
+_TOP = {"name", "instances", "connections"}
+_INSTANCE = {"fmu", "step_multiple", "start"}
+_CONNECTION = {"from", "to", "factor", "offset", "suppress_unit_conversion"}
+
+
+def read_system(path: str | Path, fmus: Fmus | None = None) -> System:
+    """The System of a TOML system file; `fmus` resolves its `quadcosim:NAME` FMUs."""
+    path = Path(path)
+    try:
+        table = tomllib.loads(path.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise UserError(f"{path}: no such system file") from None
+    except UnicodeDecodeError as error:
+        raise UserError(f"{path}: not a TOML file: byte {error.start} is not UTF-8 text") from None
+    except tomllib.TOMLDecodeError as error:
+        raise UserError(f"{path}: {error}") from None
+    return parse_system(table, path, fmus)
+
+
+def parse_system(table: dict, path: Path, fmus: Fmus | None = None) -> System:
+    """A System from a parsed TOML table (`path` names it in messages and anchors its FMU paths)."""
+    _known(table, _TOP, str(path))
+    name = table.get("name", path.stem)
+    if not isinstance(name, str) or not name:
+        raise UserError(f"{path}: name must be a non-empty string")
+    instances_table = table.get("instances")
+    if not isinstance(instances_table, dict) or not instances_table:
+        raise UserError(f"{path}: no [instances.NAME] tables: a system needs at least one instance")
+    instances, parameters, multiples = {}, {}, {}
+    for instance, spec in instances_table.items():
+        where = f"{path}: instance {instance}"
+        if "." in instance or not instance:
+            raise UserError(f"{where}: an instance name needs no dots")
+        if not isinstance(spec, dict):
+            raise UserError(f'{where}: expected a table [instances.{instance}] with fmu = "..."')
+        if "connections" in spec or (isinstance(spec.get("start"), dict) and "connections" in spec["start"]):
+            raise UserError(
+                f"{where}: connections = [...] belongs before the first [instances...] table (TOML "
+                "gives a key after a table's header to that table), or write [[connections]] tables"
+            )
+        _known(spec, _INSTANCE, where)
+        instances[instance] = _fmu(spec.get("fmu"), path, where, fmus)
+        start = spec.get("start", {})
+        if not isinstance(start, dict):
+            raise UserError(f"{where}: start must be a table of variable = value")
+        for variable, value in start.items():
+            if isinstance(value, (dict, list)) or (isinstance(value, float) and not math.isfinite(value)):
+                raise UserError(
+                    f"{where}: start {variable} = {value!r} is not a finite number, boolean or string"
+                )
+        if start:
+            parameters[instance] = dict(start)
+        if "step_multiple" in spec:
+            m = spec["step_multiple"]
+            if isinstance(m, bool) or not isinstance(m, int) or m < 1:
+                raise UserError(f"{where}: step_multiple = {m!r} must be a whole number >= 1")
+            multiples[instance] = m
+    connections = [_connection(c, k, path) for k, c in enumerate(table.get("connections", []))]
+    if not isinstance(table.get("connections", []), list):
+        raise UserError(f"{path}: connections must be a list ([[connections]] tables or [from, to] pairs)")
+    for c in connections:
+        for end in (c.source, c.target):
+            if end.instance not in instances:
+                known = ", ".join(instances)
+                raise UserError(f"{path}: connection {c}: no instance {end.instance!r} (instances: {known})")
+    return System(name, instances, connections, parameters, multiples)
+
+
+def _known(table: dict, keys: set[str], where: str) -> None:
+    for key in table:
+        if key not in keys:
+            raise UserError(f"{where}: unknown key {key!r} (keys: {', '.join(sorted(keys))})")
+
+
+def _fmu(text, path: Path, where: str, fmus: Fmus | None) -> Path:
+    if not isinstance(text, str) or not text:
+        raise UserError(
+            f'{where}: fmu = "FILE.fmu" (relative to {path.name}) or "{LIBRARY_FMU}NAME" is missing'
+        )
+    if text.startswith(LIBRARY_FMU):
+        name = text.removeprefix(LIBRARY_FMU)
+        known = fmus() if fmus is not None else {}
+        if name not in known:
+            offered = ", ".join(f"{LIBRARY_FMU}{n}" for n in known) or "none without an application"
+            raise UserError(f"{where}: fmu = {text!r}: no such built-in FMU ({offered})")
+        return Path(known[name])
+    fmu = (path.parent / text).resolve()
+    if not fmu.is_file():
+        raise UserError(f"{where}: fmu = {text!r}: no such file {fmu}")
+    return fmu
+
+
+def _connection(entry, k: int, path: Path) -> Connection:
+    where = f"{path}: connection {k + 1}"
+    if isinstance(entry, list):
+        if len(entry) != 2:
+            raise UserError(f'{where}: a pair is ["instance.output", "instance.input"]')
+        entry = {"from": entry[0], "to": entry[1]}
+    if not isinstance(entry, dict) or "from" not in entry or "to" not in entry:
+        raise UserError(f'{where}: needs from = "instance.output" and to = "instance.input"')
+    _known(entry, _CONNECTION, where)
+    source, target = (Endpoint.parse(entry[k], where) for k in ("from", "to"))
+    factor = entry.get("factor")
+    offset = entry.get("offset", 0.0)
+    for key, value in (("factor", factor), ("offset", offset)):
+        if value is not None and (isinstance(value, bool) or not isinstance(value, (int, float))):
+            raise UserError(f"{where}: {key} = {value!r} is not a number")
+        if value is not None and not math.isfinite(value):
+            raise UserError(f"{where}: {key} = {value!r} is not finite")
+    if factor is None and "offset" in entry:
+        factor = 1.0  # an offset alone is the transformation factor 1
+    suppress = entry.get("suppress_unit_conversion", False)
+    if not isinstance(suppress, bool):
+        raise UserError(f"{where}: suppress_unit_conversion = {suppress!r} must be true or false")
+    return Connection(source, target, None if factor is None else float(factor), float(offset), suppress)
+
+
+def write_system(system: System, path: str | Path, names: Mapping[Path, str] | None = None) -> Path:
+    """Write `system` as a TOML system file; `names` gives the `quadcosim:NAME` of built-in FMUs,
+    every other FMU is written as its path relative to the file (absolute when it has none)."""
+    path = Path(path)
+    names = {Path(p).resolve(): n for p, n in (names or {}).items()}
+    lines = [f"name = {_toml(system.name)}", ""]
+    for instance, fmu in system.instances.items():
+        lines.append(f"[instances.{instance}]")
+        resolved = Path(fmu).resolve()
+        source = f"{LIBRARY_FMU}{names[resolved]}" if resolved in names else _relative(resolved, path)
+        lines.append(f"fmu = {_toml(source)}")
+        if instance in system.multiples:
+            lines.append(f"step_multiple = {system.multiples[instance]}")
+        start = system.parameters.get(instance, {})
+        if start:
+            lines.append(f"[instances.{instance}.start]")
+            lines += [f"{_key(k)} = {_toml(v)}" for k, v in start.items()]
+        lines.append("")
+    for c in system.connections:
+        lines += ["[[connections]]", f"from = {_toml(str(c.source))}", f"to = {_toml(str(c.target))}"]
+        if c.factor is not None:
+            lines += [f"factor = {_toml(c.factor)}", f"offset = {_toml(c.offset)}"]
+        if c.suppress_unit_conversion:
+            lines.append("suppress_unit_conversion = true")
+        lines.append("")
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text("\n".join(lines), encoding="utf-8")
+    return path
+
+
+def _relative(fmu: Path, path: Path) -> str:
+    try:
+        return fmu.relative_to(path.resolve().parent).as_posix()
+    except ValueError:
+        return fmu.as_posix()
+
+
+def _key(name: str) -> str:
+    return name if name.replace("_", "").replace("-", "").isalnum() else _toml(name)
+
+
+def _toml(value) -> str:
+    """A TOML literal of a str, bool, int or float (floats to the last digit)."""
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, int):
+        return str(value)
+    if isinstance(value, float):
+        return repr(value)
+    text = str(value).replace("\\", "\\\\").replace('"', '\\"').replace("\n", "\\n")
+    return f'"{text}"'
