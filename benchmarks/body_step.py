@@ -5,7 +5,8 @@ the body tilted as in the hover recovery):
 
     components   RigidBody.advance(s, w, h, w_prev)              the physics alone
     slave        the FMU script's advance(h): the physics + the 16 outputs (Euler angles, rates)
-    runtime      SlaveBase.do_step(t, h) (quadcosim/fmus/runtime): + the checks of t and h, the snapshot for a Discard
+    runtime      SlaveBase.do_step(t, h) (quadcosim/fmus/runtime): + the checks of t and h,
+                 the snapshot for a Discard
     fmi          fmi2DoStep through ctypes: + pythonfmu's C++ wrapper and the ctypes call
     fmi from C   fmi2DoStep from C with the GIL held (benchmarks/c_floor.c), as our kernel calls it
 

@@ -9,8 +9,8 @@ is no Python function: its time, less the Python the FMU runs (the slave, python
 quadcosim/components/), stays with the master's function that made the call. So the master's hot-path
 functions (`Slave.set_inputs`, `get_outputs`, `do_step`) hold the cost of ctypes and of
 pythonfmu's C++ wrapper besides their own few lines; with the compiled kernel
-(quadcosim/orchestrator/engine/kernel.py) its one ctypes call holds the whole loop's C: the calls, the copies, the
-recording. cProfile slows every Python call, so the shares, not the absolute times, are the
+(quadcosim/orchestrator/engine/kernel.py) its one ctypes call holds the whole loop's C: the calls,
+the copies, the recording. cProfile slows every Python call, so the shares, not the absolute times, are the
 result.
 """
 

@@ -89,7 +89,8 @@ def table(results: dict) -> str:
     )
     fmus = results["fmus_against_components"]
     lines += [""] + _rows(
-        ("one step of each FMU [us]", "quadcosim/components/", "its doStep from C", "x", "all its calls from C", "x"),
+        ("one step of each FMU [us]", "quadcosim/components/", "its doStep from C", "x",
+         "all its calls from C", "x"),
         [
             (
                 name,

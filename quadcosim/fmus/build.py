@@ -4,7 +4,7 @@ Each FMU carries its physics under names no host or other FMU uses: all pythonfm
 process share one interpreter, and an FMU imports the first module of a name it finds. For an FMU
 whose sources hash to H (first 12 hex digits h), resources/ holds
 
-    quadcosim_<fmu>_fmu_<h>.py              the slave script (quadcosim/fmus/quadcosim_<fmu>_fmu.py): imports only
+    quadcosim_<fmu>_fmu_<h>.py              the slave script (fmus/quadcosim_<fmu>_fmu.py): imports only
     _quadcosim_<fmu>_<h>/__init__.py        SOURCE_HASH = H, VERSION, DERIVATIVES
     _quadcosim_<fmu>_<h>/components/        quadcosim.components (relative imports only)
     _quadcosim_<fmu>_<h>/fmus/interface/    quadcosim.fmus.interface: the interface tables

@@ -1,4 +1,5 @@
-"""Controller.fmu's slave script: the class is quadcosim/fmus/slaves/controller.py (why: quadcosim/fmus/slaves/__init__.py).
+"""Controller.fmu's slave script: the class is quadcosim/fmus/slaves/controller.py (why:
+quadcosim/fmus/slaves/__init__.py).
 
 Its imports of `quadcosim.` are rewritten by quadcosim/fmus/build.py to the uniquely named package the FMU
 carries.

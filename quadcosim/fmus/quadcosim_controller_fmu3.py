@@ -1,4 +1,5 @@
-"""Controller.fmu's FMI 3.0 slave script: the FMI 2.0 slave class behind an FMI 3.0 Block (quadcosim/fmus/fmi3/).
+"""Controller.fmu's FMI 3.0 slave script: the FMI 2.0 slave class behind an FMI 3.0 Block
+(quadcosim/fmus/fmi3/).
 
 pythonfmu3 imports this script once per process and finds the class by its line below, which must
 name Fmi3Slave. Its imports of `quadcosim.` are rewritten by quadcosim/fmus/build.py to the uniquely named

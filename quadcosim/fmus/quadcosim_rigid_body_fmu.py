@@ -1,4 +1,5 @@
-"""RigidBody.fmu's slave script: the class is quadcosim/fmus/slaves/rigid_body.py (why: quadcosim/fmus/slaves/__init__.py).
+"""RigidBody.fmu's slave script: the class is quadcosim/fmus/slaves/rigid_body.py (why:
+quadcosim/fmus/slaves/__init__.py).
 
 Its imports of `quadcosim.` are rewritten by quadcosim/fmus/build.py to the uniquely named package the FMU
 carries.

@@ -1,4 +1,5 @@
-"""The quadrotor drawn in 3D (quadcosim/orchestrator/results/view3d.py): a cross of two arms and four rotor discs.
+"""The quadrotor drawn in 3D (quadcosim/orchestrator/results/view3d.py): a cross of two arms and four rotor
+discs.
 
 Rotor i sits at the end of its arm, l from the centre of mass (docs/model.md): rotor 1 at
 (0, +l), 2 at (+l, 0), 3 at (0, -l), 4 at (-l, 0) in the body x-y plane, x forward. The arm

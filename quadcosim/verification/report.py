@@ -98,7 +98,8 @@ def _seconds(value: float) -> str:
 
 
 def plot_case(case: Case, path: Path, dpi: int = DPI) -> None:
-    """The figure of `quadcosim run` (quadcosim/orchestrator/results/plot.py, the quadrotor's panels), with the
+    """The figure of `quadcosim run` (quadcosim/orchestrator/results/plot.py, the quadrotor's panels), with
+    the
     reference as a thin black dashed line over each curve."""
     plot_result(case.run.result, path, reference=case.reference, dpi=dpi)
 
@@ -532,10 +533,12 @@ def build_report(out: Path, log: Callable[[str], None] = lambda line: None) -> s
         "",
         "Norouzi Ghazbi, Akbari and Gharib, *Quadrotor: full dynamic modeling, nonlinear simulation and "
         "control of attitudes*, reproduced by the co-simulation of this project's three FMUs. Generated "
-        "by `quadcosim report` (quadcosim/verification/report.py) from scratch; every number below comes out of "
+        "by `quadcosim report` (quadcosim/verification/report.py) from scratch; every number below comes "
+        "out of "
         "a run made by it, nothing is tuned towards the paper. The co-simulation uses the built FMUs with "
         f"the {MASTER} master at each scenario's step; the reference is the same closed loop as one ODE, "
-        "solved by scipy DOP853 (rtol 1e-10) without FMI (quadcosim/verification/reference.py). In the figures the "
+        "solved by scipy DOP853 (rtol 1e-10) without FMI (quadcosim/verification/reference.py). In the "
+        "figures the "
         "reference is the thin black dashed line over each co-simulated curve.",
         "",
         "## Summary",

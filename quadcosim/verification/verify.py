@@ -118,7 +118,8 @@ class Verification:
     #: master -> the recorded columns of its run at `step`
     columns: dict[str, dict[str, np.ndarray]] = field(repr=False, default_factory=dict)
     reference: dict[str, np.ndarray] = field(repr=False, default_factory=dict)  # on the grid of `step`
-    coupling: str = "constant"  # how the co-simulations passed values (quadcosim/orchestrator/engine/algorithm.py)
+    #: how the co-simulations passed values (quadcosim/orchestrator/engine/algorithm.py)
+    coupling: str = "constant"
 
     @property
     def time(self) -> np.ndarray:

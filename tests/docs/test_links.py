@@ -152,7 +152,9 @@ def test_docstrings_comments_and_toml_files_cite_only_what_the_repository_has(na
 
 def test_the_checker_sees_a_stale_citation(tmp_path, names):
     page = tmp_path / "page.md"
-    stale = "see " + "quadcosim/orchestrator/cli.py, `sweep_cli.py`, quadcosim.orchestrator.cli, [x](nowhere.md), "
+    stale = "see " + "quadcosim/orchestrator/cli.py, `sweep_cli.py`, quadcosim.orchestrator.cli, "
+    stale += "[x](nowhere.md), "
     design = "shared" + "/design/" + "INTERFACES" + ".md"
-    page.write_text(f"{stale}{design}; fine: `quadcosim/orchestrator/runs/run.py`, docs/*.md, quadcosim.run\n")
+    fine = "`quadcosim/orchestrator/runs/run.py`, docs/*.md, quadcosim.run"
+    page.write_text(f"{stale}{design}; fine: {fine}\n")
     assert len(problems(page, names)) == 6, problems(page, names)

@@ -157,9 +157,9 @@ def test_the_three_fmus_load_together_each_with_its_own_physics(fmus):
         package = next(m for m in sys.modules if m.startswith(f"_quadcosim_{fmu.key}_") and "." not in m)
         physics = Path(sys.modules[f"{package}.components.parameters"].__file__).resolve()
         assert physics.parent.parent.name == package and physics.parent.parent.parent.name == "resources"
-        assert not physics.is_relative_to(Path("components").resolve())
+        assert not physics.is_relative_to(Path("quadcosim/components").resolve())
     ours = Path(sys.modules["quadcosim.components.propulsion"].__file__).resolve().parent
-    assert ours == Path("components").resolve()
+    assert ours == Path("quadcosim/components").resolve()
     for fmu in instances.values():
         fmu.free()
 

@@ -21,7 +21,7 @@ from fmpy.fmi2 import FMU2Slave
 from quadcosim.fmus.build import ensure_built
 from quadcosim.interop.container import export_fmu
 
-HOST_SOURCE = Path(__file__).resolve().parents[2] / "interop" / "c_host" / "host.c"
+HOST_SOURCE = Path(__file__).resolve().parents[2] / "quadcosim" / "interop" / "c_host" / "host.c"
 STEP = 0.001
 N_STEPS = 1000
 BODY_OUTPUTS = ("x", "y", "z", "phi", "theta", "psi", "vx", "vy", "vz", "p", "q", "r")

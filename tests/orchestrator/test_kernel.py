@@ -1,4 +1,5 @@
-"""The compiled stepping kernel (quadcosim/orchestrator/engine/kernel.py) against the Python path, bit for bit.
+"""The compiled stepping kernel (quadcosim/orchestrator/engine/kernel.py) against the Python path, bit for
+bit.
 
 Each case runs twice, QUADCOSIM_KERNEL=off and =on, and must give the same Result: every column
 equal as float64 bytes (so also -0.0 and NaN), the same times, end, steps, completeness, error

@@ -1,4 +1,5 @@
-"""A run's figure (quadcosim/orchestrator/results/plot.py): what it draws beside the curves, on made-up results whose
+"""A run's figure (quadcosim/orchestrator/results/plot.py): what it draws beside the curves, on made-up
+results whose
 every mark is known, and on a real failed run."""
 
 from __future__ import annotations

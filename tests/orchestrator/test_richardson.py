@@ -1,4 +1,5 @@
-"""A run's own error estimate (`--estimate-error`, quadcosim/orchestrator/results/richardson.py) against its true error,
+"""A run's own error estimate (`--estimate-error`, quadcosim/orchestrator/results/richardson.py) against its
+true error,
 the distance to the reference solution.
 
 What would make these fail: a factor for the wrong order (2 instead of 1 halves the estimate, 1

@@ -1,4 +1,5 @@
-"""The 3D view and the animation (quadcosim/orchestrator/results/view3d.py): the attitude as drawn is the attitude
+"""The 3D view and the animation (quadcosim/orchestrator/results/view3d.py): the attitude as drawn is the
+attitude
 recorded, the body is enlarged only when the flight dwarfs it, snapshots follow what happens, and
 the animation has the frames and the time stamps it promises."""
 

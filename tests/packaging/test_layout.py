@@ -25,7 +25,8 @@ def test_every_folder_of_python_under_the_package_is_a_package():
 
 
 def test_the_checkout_has_one_top_level_package():
-    tops = {PurePosixPath(name).parts[0] for name in source_files() if PurePosixPath(name).name == "__init__.py"}
+    inits = [PurePosixPath(name) for name in source_files() if PurePosixPath(name).name == "__init__.py"]
+    tops = {name.parts[0] for name in inits}
     assert sorted(tops - set(NOT_INSTALLED)) == ["quadcosim"]
     assert (REPO / "quadcosim" / "__init__.py").is_file()
 

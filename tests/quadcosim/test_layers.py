@@ -122,7 +122,8 @@ def test_the_result_imports_no_fmi_code():
     code = (
         "import sys; import quadcosim.orchestrator.results.result; "
         "print(' '.join(m for m in sys.modules if m.split('.')[0] == 'fmpy' or "
-        "m.split('.')[:3] in (['quadcosim', 'orchestrator', f] for f in ('fmi', 'systems', 'engine', 'runs'))))"
+        "m.split('.')[:3] in (['quadcosim', 'orchestrator', f] "
+        "for f in ('fmi', 'systems', 'engine', 'runs'))))"
     )
     loaded = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     assert loaded.split() == []

@@ -55,7 +55,8 @@ class Row:
     # Real inputs: the order of input derivatives quadcosim/components/ step exactly with (a ramp: 1); Real
     # outputs: the order of time derivatives quadcosim/components/ give exactly. An FMU declares them only
     # where its library implements the calls: the native propulsion, and the pythonfmu FMUs built
-    # with the library of quadcosim/fmus/shim/ in front of pythonfmu 0.7.0's (which answers both with fmi2Error)
+    # with the library of quadcosim/fmus/shim/ in front of pythonfmu 0.7.0's (which answers both with
+    # fmi2Error)
     derivative_order: int = 0
 
     @property

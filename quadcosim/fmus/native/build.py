@@ -1,6 +1,7 @@
 """Build PropulsionNative.fmu: the propulsion as a native FMI 2.0 co-simulation FMU written in C.
 
-Propulsion.fmu's interface table (quadcosim/fmus/interface/propulsion.py, defaults from quadcosim/components/) gives
+Propulsion.fmu's interface table (quadcosim/fmus/interface/propulsion.py, defaults from
+quadcosim/components/) gives
 everything the FMU declares: modelDescription.xml, the C header propulsion_model.h (value
 references, start values, names, kinds, GUID) that propulsion.c is compiled with, and
 documentation/index.html. Its value references number the table's variables Reals first, then
@@ -203,7 +204,8 @@ def c_header(table: tuple[Variable, ...], guid: str) -> str:
     for vr, variable in enumerate(table):
         groups.setdefault(variable.row, []).append(vr)
     lines = [
-        f"/* {HEADER_NAME}: written by quadcosim/fmus/native/build.py from its variable table; do not edit. */",
+        f"/* {HEADER_NAME}: written by quadcosim/fmus/native/build.py from its variable table; "
+        "do not edit. */",
         "#ifndef PROPULSION_MODEL_H",
         "#define PROPULSION_MODEL_H",
         "",
@@ -303,7 +305,8 @@ def _compile(source_dir: Path, library: Path) -> None:
     headers = Path(fmpy.__file__).parent / "c-code"
     command = [
         compiler, "-shared", "-fPIC", "-O2", "-Wall", "-Wextra", "-Werror", "-std=c99",
-        "-ffp-contract=off",  # no fused multiply-add: the same roundings as quadcosim/components/propulsion.py
+        # no fused multiply-add: the same roundings as quadcosim/components/propulsion.py
+        "-ffp-contract=off",
         "-fvisibility=hidden",  # export the fmi2 functions only
         "-I", str(headers), "-I", str(source_dir), "-o", str(library), str(source_dir / C_SOURCE.name), "-lm",
     ]

@@ -3,7 +3,8 @@ derivatives (fmi2SetRealInputDerivatives, fmi2GetRealOutputDerivatives), which p
 with fmi2Error, and every call refused after an fmi2Fatal (pythonfmu has then released the slave).
 
   shim.c        the library: every fmi2 function forwarded, the two derivative calls checked and
-                turned into fmi2SetReal / fmi2GetReal of partner variables (quadcosim/fmus/runtime/derivatives.py)
+                turned into fmi2SetReal / fmi2GetReal of partner variables
+                (quadcosim/fmus/runtime/derivatives.py)
   build.py      its header from an interface table, compiled per platform, installed into an FMU
   toolchain.py  the compilers: gcc for linux64, mingw-w64's gcc for win64 (fetched without installing)
 

@@ -6,7 +6,8 @@ compiler, or when the compilation fails, it is None and every run takes the Pyth
 environment variable QUADCOSIM_KERNEL chooses: `off` (the Python path always), `on` (the kernel
 must build: an error otherwise), unset or `auto` (the kernel when it builds).
 
-`Kernel.bind` takes a FixedStep algorithm whose plan (quadcosim/orchestrator/engine/algorithm.py) holds only what
+`Kernel.bind` takes a FixedStep algorithm whose plan (quadcosim/orchestrator/engine/algorithm.py) holds only
+what
 kernel.c knows: FMI 2.0 slaves (quadcosim/orchestrator/fmi/slave.py) exchanging Reals, Integers, Booleans and
 Strings, unit conversions of Reals. Anything else (an FMI 3.0 slave, the adaptive master, a plan
 entry of a kind it does not know) gives None, and the run takes the Python path. Strings read are

@@ -2,7 +2,8 @@
 
 `read_fmu(path)` turns the modelDescription.xml of an FMI 2.0 or 3.0 co-simulation FMU into plain
 objects (`FmuInfo`, `Variable`, `Unit`), memoised by the file's SHA-256 (what is particular to
-FMI 3.0, its types, arrays and the features refused, is quadcosim/orchestrator/fmi/fmu3.py). `extract_fmu(info)`
+FMI 3.0, its types, arrays and the features refused, is quadcosim/orchestrator/fmi/fmu3.py).
+`extract_fmu(info)`
 unpacks it into a folder of the per-user cache named by that hash (`quadcosim.cache`:
 `~/.cache/quadcosim/fmus/<sha256>` by default), so a second run of the same FMU does not unpack it again.
 """

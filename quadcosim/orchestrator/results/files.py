@@ -7,7 +7,8 @@ an FMI 3.0 Int64 or UInt64, digit for digit), every String quoted ("" for a quot
 so is a column name with a comma (an element of an FMI 3.0 matrix, `m[1,2]`).
 `load_csv` reads one back.
 
-The numbers are written as `"%.17g" % value` writes them, by quadcosim/orchestrator/results/csv_rows.c (a tenth of
+The numbers are written as `"%.17g" % value` writes them, by quadcosim/orchestrator/results/csv_rows.c (a
+tenth of
 the time), compiled on first use into the per-user cache like the stepping kernel; without a C
 compiler, by Python's own formatting. Both give the same bytes as numpy.savetxt with "%.17g".
 """
@@ -118,7 +119,8 @@ def python_csv_rows(table: np.ndarray) -> bytes:
 
 @functools.cache
 def _csv_library():
-    """quadcosim/orchestrator/results/csv_rows.c loaded (compiled on first use), or None when it cannot be built."""
+    """quadcosim/orchestrator/results/csv_rows.c loaded (compiled on first use), or None when it cannot be
+    built."""
     from ..compiled import build_library
 
     try:

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from ..text import columns
 from .result import Result
 from .richardson import summary
 

@@ -1,1 +1,2 @@
-"""Systems: FMU instances, connections and start values, from TOML and SSP, checked, and bound to live instances."""
+"""Systems: FMU instances, connections and start values, from TOML and SSP, checked, and bound to live
+instances."""
