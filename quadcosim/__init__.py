@@ -5,9 +5,13 @@
     result["body.phi"], result.time, result.checks
 
 `run`, `scenarios`, `load_scenario`, `load_system`, `Simulation`, `Result`, `UserError` and
-`RunError` are documented in docs/python-api.md. They, and `__version__` (importlib.metadata
-alone takes 20 ms), are looked up on first use, so that `import quadcosim` and the command line
-start fast.
+`RunError` are walked through in docs/python-api.md; docs/api.md is their reference, generated
+from their docstrings. They, and `__version__` (importlib.metadata alone takes 20 ms), are
+looked up on first use, so that `import quadcosim` and the command line start fast.
+
+Attributes:
+    __version__: the installed quadcosim's version, e.g. "0.1.0" ("0+unknown" in a source tree
+        that is not installed).
 """
 
 _API = {

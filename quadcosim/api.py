@@ -28,17 +28,44 @@ from .quadrotor import QUADROTOR
 
 
 def scenarios() -> dict[str, str]:
-    """The built-in scenarios: name -> description."""
+    """The built-in scenarios.
+
+    Returns:
+        Name -> its one-line description, sorted by name.
+    """
     return {name: load_scenario(name).description for name in QUADROTOR.scenarios()}
 
 
 def load_scenario(name_or_path: str | Path) -> Scenario:
-    """A built-in scenario by name, or a scenario file (TOML) by path."""
+    """A scenario, read and checked (names and types are checked against the FMUs when it runs).
+
+    Parameters:
+        name_or_path: a built-in scenario's name (`scenarios()`), or the path of a scenario file
+            (docs/scenario-format.md).
+
+    Returns:
+        The Scenario, as `run` and `Simulation.from_scenario` take it.
+
+    Raises:
+        UserError: an unknown name, a missing file, or a mistake in it (naming file, line and key).
+    """
     return _load_scenario(name_or_path, QUADROTOR)
 
 
 def load_system(ssp: str | Path | None = None, replace: dict[str, str | Path] | None = None) -> CheckedSystem:
-    """The quadrotor's system (or an SSP archive's), with instances replaced by other FMUs, checked."""
+    """A system with its FMUs' modelDescriptions read and its wiring checked, no FMU instantiated.
+
+    Parameters:
+        ssp: an SSP 1.0 archive or a TOML system file (docs/system-format.md) (default: the
+            quadrotor's system).
+        replace: instance -> another FMU file for it (default: none).
+
+    Returns:
+        The CheckedSystem, as `Simulation` takes it.
+
+    Raises:
+        UserError: a missing or malformed file, or every problem of the wiring, one line each.
+    """
     replacements = {k: Path(v) for k, v in (replace or {}).items()}
     options = RunOptions(system=Path(ssp) if ssp else None, replace=replacements)
     return _load_system(options, QUADROTOR)
@@ -62,20 +89,46 @@ def run(
     estimate_error: bool = False,
     progress: Callable[[float], None] | None = None,
 ) -> Result:
-    """Run a scenario (a built-in name, a TOML file, or a loaded Scenario), or one `fmu` alone
-    (with its DefaultExperiment, as `fmpy.simulate_fmu`), and return its Result.
+    """Run a scenario, or one FMU alone, and return its Result in memory; nothing is written.
 
-    stop, step [s]: instead of the scenario's; master: "gauss-seidel", "jacobi" or "adaptive";
-    set: `instance.variable` -> value, as the scenario's [parameters] (a trim is computed for
-    them); replace: instance -> FMU file; system: a TOML system file or an SSP archive instead
-    of the quadrotor's; multiples: instance -> step multiple; record: glob patterns of the
-    outputs kept (default: all); output_interval [s]: keep only every so many seconds;
-    real_time: pace the run at this many simulated seconds per second; coupling: "constant" or
-    "derivatives" (inputs as ramps where both ends can; docs/orchestrator.md); estimate_error:
-    also run at half the step and give each output's estimated error in `Result.error_estimate`
-    (quadcosim/orchestrator/results/richardson.py); progress: called with
-    the fraction done. A user mistake raises UserError before any FMU runs; a failing FMU gives
-    an incomplete Result.
+    Every keyword is an option of `quadcosim run` (docs/cli.md). A user mistake raises UserError
+    before any FMU runs; an FMU that fails half-way gives an incomplete Result (`complete`
+    False, `error` why), not an exception.
+
+    Parameters:
+        scenario: a built-in scenario's name (`scenarios()`), a scenario file (TOML,
+            docs/scenario-format.md) or a loaded Scenario; None when `fmu` is given.
+        fmu: run this FMU alone instead, with its DefaultExperiment's start, stop and step, as
+            `fmpy.simulate_fmu` does (default: a scenario runs).
+        stop: the stop time [s] (default: the scenario's `stop_time`).
+        step: the communication step [s], the adaptive master's first one (default: the
+            scenario's `step`).
+        master: "gauss-seidel", "jacobi" or "adaptive" (default: the scenario's `master`).
+        set: `instance.variable` -> value, SI units, as the scenario's [parameters] and over
+            them; a preset (the quadrotor's `trim`) is computed for the body values given.
+        replace: instance -> another FMU file for it, checked as the rest (default: none).
+        system: a TOML system file (docs/system-format.md) or an SSP 1.0 archive to run on
+            (default: the scenario's `system`, else the quadrotor's).
+        multiples: instance -> step multiple M, over the scenario's [step_multiples]: the
+            instance steps every M-th communication step.
+        record: glob patterns over `instance.variable` of the outputs kept (default: every
+            output; a check's variable is always kept).
+        output_interval: keep only the points every so many seconds [s] (default: every
+            communication point).
+        real_time: pace the run at this many simulated seconds per wall-clock second (default:
+            as fast as it goes).
+        coupling: "constant" (inputs held over each step) or "derivatives" (ramps where both
+            ends can; Gauss-Seidel and Jacobi only; docs/orchestrator.md, couplings).
+        estimate_error: also run at half the step, and give each output's estimated error [its
+            unit] in `Result.error_estimate` (quadcosim/orchestrator/results/richardson.py).
+        progress: called with the fraction of the run done, 0..1, about 200 times (default:
+            none).
+
+    Returns:
+        The run's Result: its columns with units, its checks judged, its settings and figures.
+
+    Raises:
+        UserError: a mistake in what was given (name, file, value, wiring), before any FMU runs.
     """
     options = _options(
         stop, step, master, set, replace, system, multiples, progress, record, output_interval, real_time,
@@ -131,6 +184,12 @@ class Simulation(simulation.Simulation):
     library = QUADROTOR
 
     def __init__(self, system: CheckedSystem | System | str | Path | None = None, **options):
+        """The quadrotor's system, unless `system` names another.
+
+        Parameters:
+            system: a CheckedSystem (`load_system()`), a System, or the path of a TOML system file
+                (docs/system-format.md) or an SSP 1.0 archive (default: the quadrotor's system).
+        """
         if system is None:
             system = QUADROTOR.default_system()
         super().__init__(system, **options)
@@ -138,8 +197,20 @@ class Simulation(simulation.Simulation):
     @classmethod
     def from_scenario(cls, scenario: str | Path | Scenario, **keywords) -> Simulation:
         """A scenario made ready to step by hand: its system, start values (trim included),
-        master, step, stop time, step multiples and events. `keywords` are those of `run` but
-        `progress`; the scenario's checks are not judged (`quadcosim.run` does that)."""
+        master, step, stop time, step multiples and events. The scenario's checks are not judged
+        (`quadcosim.run` does that).
+
+        Parameters:
+            scenario: a built-in scenario's name, a scenario file (TOML) or a loaded Scenario.
+            keywords: those of `quadcosim.run` (stop [s], step [s], master, set, ...), but
+                `progress`.
+
+        Returns:
+            The Simulation, initialised at the scenario's `start_time`.
+
+        Raises:
+            UserError: a mistake in the scenario or the keywords, before any FMU steps.
+        """
         if not isinstance(scenario, Scenario):
             scenario = load_scenario(scenario)
         p = prepare(scenario, _options(**keywords), None, QUADROTOR)

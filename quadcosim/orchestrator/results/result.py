@@ -20,7 +20,24 @@ from .outcome import Outcome
 
 @dataclass
 class Result:
-    """What one run computed, complete or not (then `complete` is False and `error` says why)."""
+    """What one run computed, complete or not (then `complete` is False and `error` says why).
+
+    Attributes:
+        name: the run's name (its scenario's, or its FMU's).
+        description: its scenario's one-line description ("" for none).
+        time: the communication points [s], a float64 array.
+        columns: `instance.variable` -> its values at `time` [its unit]: float64 for Reals,
+            int64 for Integers and Enumerations, bool for Booleans, str for Strings.
+        units: "time" and each column -> its unit (None: the FMU declares none).
+        outcome: how the run went: complete, error, steps, wall and FMU times (`figures`).
+        checks: the scenario's checks, judged (PASS, FAIL or not judged, with the value).
+        settings: how it ran, as the JSON's `settings`: system, FMUs, master, step, start values.
+        panels: the figure's layout, its library's (() plots the first outputs).
+        body: how to draw the run in 3D, its library's (None: it cannot be).
+        error_estimate: with `estimate_error`: method, order, finer_step [s] and max_abs,
+            `instance.variable` -> the estimated largest error [its unit]; or failed, why
+            ({} when not asked; quadcosim/orchestrator/results/richardson.py).
+    """
 
     name: str
     description: str
@@ -38,6 +55,17 @@ class Result:
     error_estimate: dict = field(default_factory=dict)
 
     def __getitem__(self, name: str) -> np.ndarray:
+        """`result[name]`: a recorded column.
+
+        Parameters:
+            name: `instance.variable`, or "time".
+
+        Returns:
+            Its values at `time` [its unit].
+
+        Raises:
+            KeyError: not a recorded column (the message names the instance's columns).
+        """
         if name == "time":
             return self.time
         try:
@@ -49,6 +77,14 @@ class Result:
             raise KeyError(f"{name!r} is not a recorded column; {known}") from None
 
     def __contains__(self, name: str) -> bool:
+        """`name in result`: whether it is a recorded column.
+
+        Parameters:
+            name: `instance.variable`, or "time".
+
+        Returns:
+            True when `result[name]` has it.
+        """
         return name == "time" or name in self.columns
 
     def __repr__(self) -> str:
@@ -62,10 +98,12 @@ class Result:
 
     @property
     def complete(self) -> bool:
+        """Whether the run reached its stop time, or ended early by an FMU's own choice."""
         return self.outcome.complete
 
     @property
     def error(self) -> str | None:
+        """Why an incomplete run stopped, in one line (None: it is complete)."""
         return self.outcome.error
 
     @property
@@ -75,7 +113,9 @@ class Result:
 
     @property
     def figures(self) -> dict:
-        """The run's figures, as the JSON's `figures` section."""
+        """The run's figures, as the JSON's `figures` section: wall_time_s [s], steps,
+        rejected_steps, time_per_fmu_s [s], complete, end_time_s [s], and error, ended,
+        real_time_lag_s [s] where they apply."""
         o = self.outcome
         figures = {
             "wall_time_s": o.wall_time_s,
@@ -94,7 +134,14 @@ class Result:
         return figures
 
     def to_pandas(self):
-        """A pandas DataFrame indexed by time [s], one column per output (pandas must be installed)."""
+        """The columns as a table (pandas must be installed).
+
+        Returns:
+            A pandas DataFrame indexed by time [s], one column per output.
+
+        Raises:
+            ImportError: pandas is not installed.
+        """
         try:
             import pandas
         except ImportError:
@@ -102,15 +149,31 @@ class Result:
         return pandas.DataFrame(self.columns, index=pandas.Index(self.time, name="time"))
 
     def plot(self, path: str | Path | None = None):
-        """The run's figure (a matplotlib Figure); also written as a PNG when `path` is given."""
+        """The run's figure: its library's panels against time.
+
+        Parameters:
+            path: also write it there as a PNG (default: not written).
+
+        Returns:
+            The matplotlib Figure.
+        """
         from .plot import plot_result
 
         return plot_result(self, None if path is None else Path(path))
 
     def plot3d(self, path: str | Path | None = None):
         """The flight in 3D, the trajectory with the body at six instants spread over what happens
-        (quadcosim/orchestrator/results/view3d.py): a matplotlib Figure, also written as a PNG when
-        `path` is given."""
+        (quadcosim/orchestrator/results/view3d.py).
+
+        Parameters:
+            path: also write it there as a PNG (default: not written).
+
+        Returns:
+            The matplotlib Figure.
+
+        Raises:
+            UserError: its library describes no body to draw.
+        """
         from .view3d import plot3d
 
         return plot3d(self.time, self.columns, self._body(), path and Path(path), self._title())
@@ -123,8 +186,21 @@ class Result:
         until: float | None = None,
         progress=None,
     ) -> Path:
-        """The flight as an animation, a .gif (Pillow) or .mp4 (ffmpeg) at `path`: `speed`
-        simulated seconds a second, `fps` frames a second, up to `until` [s] (view3d.animate)."""
+        """The flight as an animation (`view3d.py`).
+
+        Parameters:
+            path: the file to write, a .gif (Pillow) or .mp4 (ffmpeg).
+            fps: frames a second [1/s].
+            speed: simulated seconds a second of the animation.
+            until: end at this time [s] (default: the end of the run).
+            progress: called with the fraction of the frames written, 0..1 (default: none).
+
+        Returns:
+            The path written.
+
+        Raises:
+            UserError: its library describes no body to draw, or the format cannot be written.
+        """
         from .view3d import animate
 
         body, title = self._body(), self._title()
@@ -139,7 +215,16 @@ class Result:
         return f"{self.name}: {self.description}" if self.description else self.name
 
     def save(self, folder: str | Path, plot: bool = True, parquet: bool = False) -> dict[str, Path]:
-        """NAME.csv, NAME.json (and NAME.png, NAME.parquet) in `folder`: {"csv": path, ...}."""
+        """Write the run's files: NAME.csv, NAME.json (and NAME.png, NAME.parquet) in `folder`.
+
+        Parameters:
+            folder: where to write them (made if missing).
+            plot: also write NAME.png, the figure.
+            parquet: also write NAME.parquet (needs pyarrow).
+
+        Returns:
+            Each file written by kind: {"csv": path, "json": path, ...}.
+        """
         from .files import save
 
         return save(self, Path(folder), plot, parquet)

@@ -56,7 +56,14 @@ def checked_system(
 
 
 class Simulation:
-    """A system instantiated and initialised, stepped on request; every output recorded."""
+    """A system instantiated and initialised, stepped on request; every output recorded.
+
+    Attributes:
+        checked: the CheckedSystem it runs (instances, connections, each FMU's description).
+        name: the name its Result gets.
+        library: resolves a system file's `quadcosim:NAME` FMUs (quadcosim.Simulation: the
+            quadrotor's).
+    """
 
     #: Resolves a system file's `quadcosim:NAME` FMUs (quadcosim.Simulation: the quadrotor's).
     library: Library = NONE
@@ -78,13 +85,31 @@ class Simulation:
         name: str = "simulation",
         coupling: str = "constant",
     ):
-        """`system`: a checked system, a System, or an SSP archive; `master`: gauss-seidel, jacobi
-        or adaptive; `step` [s]: the communication step (the first one, adaptive); `stop` [s]:
-        the stop time the FMUs are told (None: none); `start_values`: `instance.variable` ->
-        value, set before initialisation, after the system's own (an SSP's parameter bindings);
-        `multiples`: instance -> step multiple, over the system file's;
-        `replace`: instance -> another FMU file; `events`: values set when their time is reached,
-        as a scenario's [[events]]; `coupling`: constant or derivatives (algorithm.py)."""
+        """Instantiate and initialise the system's FMUs: ready to step from `start`.
+
+        Parameters:
+            system: a CheckedSystem, a System, or the path of a TOML system file
+                (docs/system-format.md) or an SSP 1.0 archive.
+            master: "gauss-seidel", "jacobi" or "adaptive".
+            step: the communication step [s] (the adaptive master's first one).
+            start: the start time [s].
+            stop: the stop time the FMUs are told [s] (None: none).
+            start_values: `instance.variable` -> value, SI units, set before initialisation,
+                after the system's own (an SSP's parameter bindings).
+            replace: instance -> another FMU file for it.
+            multiples: instance -> step multiple M (it steps every M-th communication step),
+                over the system file's `step_multiple`.
+            events: values set when their time is reached, as a scenario's [[events]]
+                (quadcosim/orchestrator/engine/manipulator.py).
+            rtol: the adaptive master's relative tolerance.
+            atol: the adaptive master's absolute tolerance [the outputs' units].
+            name: the name of its Result.
+            coupling: "constant" or "derivatives" (`algorithm.py`, docs/orchestrator.md).
+
+        Raises:
+            UserError: a mistake in the system or the values, found before any FMU steps.
+            RunError: an FMU failed to instantiate or initialise.
+        """
         self.checked = checked_system(system, replace, self.library)
         self.name = name
         infos = self.checked.infos
@@ -122,7 +147,18 @@ class Simulation:
         return self._execution.time
 
     def advance(self, until: float) -> float:
-        """Step to the communication point at or just past `until` [s]; returns the time reached."""
+        """Step to the communication point at or just past `until`.
+
+        Parameters:
+            until: the time to reach [s].
+
+        Returns:
+            The time reached [s].
+
+        Raises:
+            RunError: an FMU failed (the Simulation then takes no more steps), or Ctrl-C stopped
+                it at a communication point (`Interrupted`: stepping may go on).
+        """
         self._usable()
         execution = self._execution
         try:
@@ -137,14 +173,35 @@ class Simulation:
             raise
 
     def step(self, n: int = 1) -> float:
-        """Take `n` communication steps of the step size; returns the time reached."""
+        """Take `n` communication steps of the step size.
+
+        Parameters:
+            n: how many steps, a whole number >= 1.
+
+        Returns:
+            The time reached [s].
+
+        Raises:
+            UserError: `n` is not a whole number >= 1.
+            RunError: as `advance`.
+        """
         if not (isinstance(n, int) and n >= 1):
             raise UserError(f"step({n!r}): the number of steps must be a whole number >= 1")
         return self.advance(self.time + n * self._execution.step)
 
     # -- values -------------------------------------------------------------------------------
     def get(self, name: str):
-        """The current value of any variable `instance.variable` (float, int, bool or str)."""
+        """The current value of a variable.
+
+        Parameters:
+            name: any variable, `instance.variable`.
+
+        Returns:
+            Its value now, in its unit: a float, int, bool or str.
+
+        Raises:
+            UserError: no such instance or variable.
+        """
         self._usable()
         end = Endpoint.parse(name, "get")
         lookup(end, self.checked.infos, "get")
@@ -152,7 +209,17 @@ class Simulation:
 
     def set(self, name: str, value) -> None:
         """Set an input or a tunable parameter now, as a scenario's event: the outputs that depend
-        on it follow, and the point recorded at this time shows the new values."""
+        on it follow, and the point recorded at this time shows the new values.
+
+        Parameters:
+            name: the variable, `instance.variable`: an input no connection drives, or a tunable
+                parameter.
+            value: its new value, in its unit (SI), of its type.
+
+        Raises:
+            UserError: no such variable, the wrong type, not settable now, or driven through a
+                connection.
+        """
         self._usable()
         (end, typed), = check_values({name: value}, self.checked.infos, "set", tunable=True).items()
         if end in self._driven:
@@ -164,7 +231,14 @@ class Simulation:
 
     # -- states -------------------------------------------------------------------------------
     def get_state(self) -> State:
-        """The whole co-simulation's state now (every FMU must offer canGetAndSetFMUstate)."""
+        """The whole co-simulation's state now (every FMU must offer canGetAndSetFMUstate).
+
+        Returns:
+            The State, for `set_state`; `free_state` or `close` frees it.
+
+        Raises:
+            UserError: an FMU cannot save its state.
+        """
         self._usable()
         missing = [n for n, info in self.checked.infos.items() if not info.can_get_and_set_state]
         if missing:
@@ -176,7 +250,14 @@ class Simulation:
         return state
 
     def set_state(self, state: State) -> None:
-        """Back to a state of this Simulation; the points recorded after it are forgotten."""
+        """Back to a state of this Simulation; the points recorded after it are forgotten.
+
+        Parameters:
+            state: a State `get_state` returned, not freed.
+
+        Raises:
+            UserError: the state is not one of this Simulation's, or was freed.
+        """
         self._usable()
         if state not in self._states:
             raise UserError("set_state: that state was not saved by this Simulation (or was freed)")
@@ -189,14 +270,22 @@ class Simulation:
         self._recorder.truncate(state.rows)
 
     def free_state(self, state: State) -> None:
-        """Free a saved state's FMU states (`close` frees every state left)."""
+        """Free a saved state's FMU states (`close` frees every state left).
+
+        Parameters:
+            state: a State `get_state` returned; one already freed is ignored.
+        """
         if state in self._states:
             self._states.remove(state)
             state.snapshot.free()
 
     # -- the result and the end -----------------------------------------------------------------
     def result(self) -> Result:
-        """Every output recorded so far (the start, then each communication point)."""
+        """Every output recorded so far (the start, then each communication point).
+
+        Returns:
+            A Result, its checks empty; `complete` False after an FMU failed.
+        """
         time, columns = self._recorder.columns()
         outcome = dataclasses.replace(self._execution.outcome, complete=self._failed is None)
         return Result(self.name, "", time, columns, dict(self._recorder.units), outcome)
