@@ -17,12 +17,14 @@ SHOW_FAILED = 5
 
 
 def _count(text: str) -> int:
+    """An argparse type: a whole number >= 1."""
     if not text.isdigit() or int(text) < 1:
         raise argparse.ArgumentTypeError(f"{text!r} must be a whole number >= 1")
     return int(text)
 
 
 def _fraction(text: str) -> float:
+    """An argparse type: a number between 0 and 1."""
     try:
         value = float(text)
     except ValueError:

@@ -4,27 +4,16 @@ defaults, and README.md's command table, which must name every command and optio
 
 from __future__ import annotations
 
-import argparse
 import re
 from importlib.metadata import version
 from pathlib import Path
 
 import pytest
 
-from quadcosim.cli import build_parser
+from quadcosim.cli.cli_page import arguments, commands
 from tests.cli.test_cli import quadcosim
 
 ROOT = Path(__file__).resolve().parents[2]
-
-
-def commands() -> dict[str, argparse.ArgumentParser]:
-    parser = build_parser()
-    sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
-    return dict(sub.choices)
-
-
-def arguments(parser: argparse.ArgumentParser) -> list[argparse.Action]:
-    return [a for a in parser._actions if not isinstance(a, (argparse._HelpAction, argparse._VersionAction))]
 
 
 def test_version_and_bare_quadcosim():
