@@ -1,4 +1,7 @@
-"""Scenarios: TOML data files that say what to run and what to expect (docs/orchestrator.md).
+"""Scenarios: TOML data files that say what to run and what to expect.
+
+docs/scenario-format.md gives every key (type, unit, default, what it does) with an example that
+tests/docs/test_format_pages.py runs, and holds the page to `TOP_KEYS`; in short:
 
     description = "one line"
     start_time = 0.0            # optional [s]

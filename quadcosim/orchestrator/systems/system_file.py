@@ -1,5 +1,8 @@
 """Systems as TOML files a person can write: instances, connections, start values, step multiples.
 
+docs/system-format.md gives every key (type, unit, default, what it does) with an example that
+tests/docs/test_format_pages.py reads and runs; in short:
+
     name = "loop"                          # optional (default: the file's stem)
 
     [instances.gain]
