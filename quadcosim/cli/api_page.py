@@ -38,7 +38,7 @@ def page() -> str:
     Returns:
         The whole page, Markdown, ending in a newline.
     """
-    names = [n for n in quadcosim.__all__]
+    names = list(quadcosim.__all__)
     package = parse(quadcosim.__doc__, "quadcosim")
     parts = [HEADER, "\n".join(f"- [`{n}`](#{_anchor(n)})" for n in names) + "\n"]
     for name in names:
@@ -79,13 +79,13 @@ def _documented() -> Iterator[tuple[str, dict[str, str], list[str]]]:
             continue
         doc = _class_doc(obj)
         attributes = [f.name for f in dataclasses.fields(obj)] if dataclasses.is_dataclass(obj) else []
-        attributes += [a for a in _instance_attributes(obj) if a not in attributes]
+        attributes += [a for a in _annotated(obj) if a not in attributes]
         if not dataclasses.is_dataclass(obj):  # what the constructor sets: as its docstring says
             attributes += [a for a in doc.attributes if a not in attributes]
         yield f"{name}, Attributes", doc.attributes, attributes
         if _constructor(obj) is not None:
             yield f"{name}(...), Parameters", _merged_doc(obj).parameters, [p.name for p in _parameters(obj)]
-        for member, function, _ in _members(obj):
+        for member, function in _members(obj):
             if isinstance(function, property):
                 documented = {"docstring": function.__doc__} if function.__doc__ else {}
                 yield f"{name}.{member}", documented, ["docstring"]
@@ -98,7 +98,7 @@ def _function_entries(where: str, function: Callable) -> Iterator[tuple[str, dic
     signature = _signature(function)
     yield f"{where}, Parameters", doc.parameters, [p.name for p in signature.parameters.values()]
     if signature.return_annotation not in (inspect.Signature.empty, "None", None):
-        yield f"{where}", {"Returns": doc.returns} if doc.returns else {}, ["Returns"]
+        yield where, {"Returns": doc.returns} if doc.returns else {}, ["Returns"]
 
 
 # -- functions -----------------------------------------------------------------------------------
@@ -120,6 +120,12 @@ def _callable(heading: str, call: str, parameters: list, returns, doc: Docstring
     lines = [heading, "", "```python", _call(call, parameters, returns), "```", ""]
     if doc.prose:
         lines += [doc.prose, ""]
+    return "\n".join(lines + _details(parameters, returns, doc))
+
+
+def _details(parameters: list, returns, doc: Docstring) -> list[str]:
+    """The lists of parameters (each with its type and default) and raises, and the returns."""
+    lines = []
     if parameters:
         lines += ["**Parameters**", ""]
         lines += [f"- {_parameter(p)}: {doc.parameters.get(p.name, UNDOCUMENTED)}" for p in parameters]
@@ -129,7 +135,7 @@ def _callable(heading: str, call: str, parameters: list, returns, doc: Docstring
         lines += [f"**Returns**{shown}: {doc.returns}", ""]
     if doc.raises:
         lines += ["**Raises**", ""] + [f"- `{k}`: {v}" for k, v in doc.raises.items()] + [""]
-    return "\n".join(lines)
+    return lines
 
 
 def _call(call: str, parameters: list, returns) -> str:
@@ -224,7 +230,7 @@ def _merged_doc(cls: type) -> Docstring:
     return merged
 
 
-def _instance_attributes(cls: type) -> dict[str, str]:
+def _annotated(cls: type) -> dict[str, str]:
     """Public data attributes a class names in its body (`library`), with their types."""
     found = {}
     for k in _ours(cls):
@@ -234,8 +240,8 @@ def _instance_attributes(cls: type) -> dict[str, str]:
     return found
 
 
-def _members(cls: type) -> Iterator[tuple[str, object, type]]:
-    """(name, function or property, the class defining it) of the public members, in order.
+def _members(cls: type) -> Iterator[tuple[str, object]]:
+    """(name, function or property) of the public members, in order.
 
     Public: not starting with `_`, or a special method with a docstring of its own (`__getitem__`);
     a constructor is the class's section itself.
@@ -254,12 +260,12 @@ def _members(cls: type) -> Iterator[tuple[str, object, type]]:
             continue
         special = name.startswith("__") and name.endswith("__")
         if (special and member.__doc__) or not name.startswith("_"):
-            yield name, member, owner
+            yield name, member
 
 
 def _class(name: str, cls: type) -> str:
     doc = _class_doc(cls)
-    bases = [b.__name__ for b in cls.__bases__ if b is not object and not _same_name(b, cls)]
+    bases = [b.__name__ for b in cls.__bases__ if b is not object]
     lines = [f"## `{name}`", ""]
     init = _constructor(cls)
     if init is not None:
@@ -273,33 +279,18 @@ def _class(name: str, cls: type) -> str:
         merged = _merged_doc(cls)
         if merged.prose:
             lines += [merged.prose, ""]
-        if parameters:
-            lines += ["**Parameters**", ""]
-            lines += [f"- {_parameter(p)}: {merged.parameters.get(p.name, UNDOCUMENTED)}" for p in parameters]
-            lines.append("")
-        if merged.raises:
-            lines += ["**Raises**", ""] + [f"- `{k}`: {v}" for k, v in merged.raises.items()] + [""]
+        lines += _details(parameters, inspect.Signature.empty, merged)
     attributes = _attributes(cls, doc)
     if attributes:
         lines += ["**Attributes**", ""] + attributes + [""]
     sections = ["\n".join(lines)]
-    for member, function, _ in _members(cls):
+    for member, function in _members(cls):
         heading = f"### `{name}.{member}`"
         if isinstance(function, property):
             sections.append(_property(heading, function))
         else:
-            sections.append(_function(heading, _spelt(name, member), function))
+            sections.append(_function(heading, f"{name}.{member}", function))
     return "\n".join(sections)
-
-
-def _same_name(base: type, cls: type) -> bool:
-    return base.__name__ == cls.__name__  # quadcosim.Simulation over the generic Simulation
-
-
-def _spelt(name: str, member: str) -> str:
-    """How a call of a member reads: `result[name]` for `__getitem__`, else `Result.plot`."""
-    special = {"__getitem__": f"{name.lower()}.__getitem__", "__contains__": f"{name.lower()}.__contains__"}
-    return special.get(member, f"{name}.{member}")
 
 
 def _attributes(cls: type, doc: Docstring) -> list[str]:
@@ -314,7 +305,7 @@ def _attributes(cls: type, doc: Docstring) -> list[str]:
                 about.append(f"default `{f.default_factory()!r}`")
             lines.append(f"- `{f.name}` ({', '.join(about)}): {doc.attributes.get(f.name, UNDOCUMENTED)}")
             seen.add(f.name)
-    typed = _instance_attributes(cls)
+    typed = _annotated(cls)
     for name, text in doc.attributes.items():
         if name not in seen:
             label = f"`{name}` (`{typed[name]}`)" if name in typed else f"`{name}`"
