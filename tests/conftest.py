@@ -24,9 +24,9 @@ _STATUS = pytest.StashKey[int]()
 @pytest.hookimpl(trylast=True)
 def pytest_unconfigure(config):
     """After tests that made an FMU fatal, leave without pythonfmu's teardown (see
-    quadcosim.orchestrator.fmi.slave.any_fatal): it can abort the process after every result is in."""
-    slave = sys.modules.get("quadcosim.orchestrator.fmi.slave")
-    if slave is not None and slave.any_fatal() and _STATUS in config.stash:
+    quadcosim.orchestrator.fmi.instance.any_fatal): it can abort the process after every result is in."""
+    instance = sys.modules.get("quadcosim.orchestrator.fmi.instance")
+    if instance is not None and instance.any_fatal() and _STATUS in config.stash:
         sys.stdout.flush()
         sys.stderr.flush()
         os._exit(config.stash[_STATUS])

@@ -169,8 +169,8 @@ def main(argv: list[str] | None = None) -> int:
     """
     status = _command(argv)
     if argv is None:
-        slave = sys.modules.get("quadcosim.orchestrator.fmi.slave")  # loaded only if an FMU was
-        if slave is not None and slave.any_fatal():
+        instance = sys.modules.get("quadcosim.orchestrator.fmi.instance")  # loaded only if an FMU was
+        if instance is not None and instance.any_fatal():
             sys.stdout.flush()
             sys.stderr.flush()
             os._exit(status)

@@ -18,7 +18,7 @@ from time import perf_counter
 
 from quadcosim.orchestrator.engine.execution import Instances
 from quadcosim.orchestrator.fmi.fmu import FmuInfo
-from quadcosim.orchestrator.fmi.slave import Slave
+from quadcosim.orchestrator.fmi.instance import Instance
 from quadcosim.orchestrator.results.checks import settling_time
 from quadcosim.orchestrator.results.files import save
 from quadcosim.orchestrator.results.result import Result
@@ -47,9 +47,9 @@ class ReusedInstances(Instances):
     """Slaves kept loaded across runs: reset for the next run instead of loaded anew."""
 
     def __init__(self):
-        self.slaves: dict[str, Slave] = {}
+        self.slaves: dict[str, Instance] = {}
 
-    def acquire(self, name: str, info: FmuInfo, start: float, stop: float) -> Slave:
+    def acquire(self, name: str, info: FmuInfo, start: float, stop: float) -> Instance:
         slave = self.slaves.get(name)
         if slave is not None and slave.info.sha256 == info.sha256 and slave.reset(start, stop):
             return slave
@@ -58,7 +58,7 @@ class ReusedInstances(Instances):
         self.slaves[name] = super().acquire(name, info, start, stop)
         return self.slaves[name]
 
-    def release(self, slave: Slave) -> None:
+    def release(self, slave: Instance) -> None:
         slave.terminate()
 
     def close(self) -> None:

@@ -74,7 +74,7 @@ def test_a_failing_fmu_stops_the_run_with_one_line_and_keeps_what_was_computed(
 def test_after_a_fatal_error_the_fmu_is_never_called_again(loop, tmp_path):
     from quadcosim.orchestrator.engine.algorithm import FixedStep
     from quadcosim.orchestrator.engine.execution import Execution
-    from quadcosim.orchestrator.fmi import slave as slave_module
+    from quadcosim.orchestrator.fmi import instance as instance_module
 
     values = {Endpoint("lag", "fail_at"): 0.01}
     execution = Execution(loop, FixedStep(), 0.0, 0.1, 0.001, start_values=values)
@@ -85,11 +85,11 @@ def test_after_a_fatal_error_the_fmu_is_never_called_again(loop, tmp_path):
     # FMI 2.0: after fmi2Fatal no function of that FMU may be called, not even fmi2FreeInstance
     # (pythonfmu has released the instance; freeing it again corrupts memory). It is abandoned
     # with its callbacks kept alive; the healthy gain is terminated, freed and unloaded.
-    abandoned = list(slave_module._ABANDONED)
+    abandoned = list(instance_module._ABANDONED)
     assert lag._fmu is None and gain._fmu is None
-    assert any(fmu.unzipDirectory == str(slave_module.extract_fmu(loop.infos["lag"])) for fmu in abandoned)
+    assert any(fmu.unzipDirectory == str(instance_module.extract_fmu(loop.infos["lag"])) for fmu in abandoned)
     assert not any(
-        fmu.unzipDirectory == str(slave_module.extract_fmu(loop.infos["gain"])) for fmu in abandoned
+        fmu.unzipDirectory == str(instance_module.extract_fmu(loop.infos["gain"])) for fmu in abandoned
     )
 
 

@@ -24,8 +24,8 @@ import quadcosim
 from quadcosim.cli import main
 from quadcosim.orchestrator.errors import UserError
 from quadcosim.orchestrator.fmi.fmu import read_fmu
-from quadcosim.orchestrator.fmi.slave import SlaveError
-from quadcosim.orchestrator.fmi.slave3 import Slave3
+from quadcosim.orchestrator.fmi.instance import InstanceError
+from quadcosim.orchestrator.fmi.instance3 import Fmi3Instance
 from quadcosim.orchestrator.results.files import load_csv
 from quadcosim.orchestrator.runs.run import RunOptions, execute, prepare
 from quadcosim.orchestrator.runs.single import fmu_run
@@ -300,14 +300,14 @@ def test_an_fmi3_instance_kept_and_reset_for_the_next_run_gives_the_same_results
 
 def test_fmi3_messages_go_to_their_own_instance_of_two_of_one_name(fmus):
     info = read_fmu(fmus["Types3"])
-    first, second = Slave3("same", info), Slave3("same", info)
+    first, second = Fmi3Instance("same", info), Fmi3Instance("same", info)
     try:
         for slave in (first, second):
             slave.instantiate(0.0, 1.0)
             slave.enter_initialization_mode()
-        with pytest.raises(SlaveError, match="e_in = 9 is outside"):
+        with pytest.raises(InstanceError, match="e_in = 9 is outside"):
             first.set_value("e_in", 9)
-        with pytest.raises(SlaveError, match="same: fmi3SetFloat64 at t = 0 s returned fmi3Error"):
+        with pytest.raises(InstanceError, match="same: fmi3SetFloat64 at t = 0 s returned fmi3Error"):
             second.set_value("f64_in", float("nan"))
         assert [m for _, m in first.messages] == ["fmi3SetInt64: e_in = 9 is outside [1, 3]"]
         assert [m for _, m in second.messages] == ["fmi3SetFloat64: f64_in = nan is not a finite number"]

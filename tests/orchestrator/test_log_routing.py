@@ -9,7 +9,7 @@ import pytest
 
 from quadcosim.orchestrator.engine.execution import Instances
 from quadcosim.orchestrator.errors import RunError
-from quadcosim.orchestrator.fmi import slave as slave_module
+from quadcosim.orchestrator.fmi import instance2
 from quadcosim.orchestrator.fmi.fmu import read_fmu
 from quadcosim.orchestrator.runs.simulation import Simulation
 from quadcosim.orchestrator.systems.system import check_system
@@ -66,12 +66,12 @@ def test_messages_of_an_instance_that_is_gone_reach_no_one(fmus):
     with pytest.raises(RunError, match="V_max = -1"):
         first.set_value("V_max", -1.0)
     handle = first._callbacks.componentEnvironment
-    made = len(slave_module._MADE)
+    made = len(instance2._MADE)
     instances.release(first)
     second = instances.acquire("same", info, 0.0, 1.0)
     try:
         assert second._callbacks.componentEnvironment == handle  # the struct came back from the pool
-        assert len(slave_module._MADE) == made
+        assert len(instance2._MADE) == made
         assert not any("V_max" in text for _, text in second.messages)
         with pytest.raises(RunError, match="V_max = -2"):
             second.set_value("V_max", -2.0)

@@ -183,11 +183,11 @@ def test_adaptive_is_refused_with_a_message_when_an_fmu_cannot_roll_back(loop_fm
 
 
 def test_fmu_state_round_trip_restores_outputs(loop_fmus):
-    from quadcosim.orchestrator.fmi.slave import Slave
+    from quadcosim.orchestrator.fmi.instance import open_instance
     from quadcosim.orchestrator.systems.system import check_system as check
 
     info = check(loop(loop_fmus)).infos["lag"]
-    slave = Slave("lag", info)
+    slave = open_instance("lag", info)
     try:
         slave.instantiate(0.0, 1.0)
         slave.set_value("u", 1.0)

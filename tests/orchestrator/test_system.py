@@ -218,14 +218,14 @@ def test_stepping_order_follows_feedthrough_edges_with_ties_by_declaration():
 
 
 def test_the_default_order_comes_from_the_declared_dependencies(system):
-    from quadcosim.orchestrator.fmi.slave import Slave
+    from quadcosim.orchestrator.fmi.instance import open_instance
     from quadcosim.orchestrator.systems.coupling import couple
 
     checked = check_system(rewired(system))
     checked.system.instances = dict(
         reversed(list(system.instances.items()))
     )  # declared body, propulsion, controller
-    slaves = {name: Slave(name, info) for name, info in checked.infos.items()}
+    slaves = {name: open_instance(name, info) for name, info in checked.infos.items()}
     try:
         _, order = couple(checked, slaves)
     finally:

@@ -24,8 +24,7 @@ from time import perf_counter
 
 from ..errors import RunError, UserError
 from ..fmi.fmu import FmuInfo
-from ..fmi.slave import Slave, SlaveError, Terminated
-from ..fmi.slave3 import open_slave
+from ..fmi.instance import Instance, InstanceError, Terminated, open_instance
 from ..results.outcome import Outcome
 from ..systems.coupling import couple
 from ..systems.system import CheckedSystem, Endpoint
@@ -80,10 +79,10 @@ class Instances:
     """Where an execution gets its slaves and gives them back: here a new instance of every FMU
     for each run, freed at its end (quadcosim/sweep/worker.py keeps them loaded across runs instead)."""
 
-    def acquire(self, name: str, info: FmuInfo, start: float, stop: float) -> Slave:
+    def acquire(self, name: str, info: FmuInfo, start: float, stop: float) -> Instance:
         """A slave instantiated, with its experiment set up; RunError when it does not load."""
         try:
-            slave = open_slave(name, info)
+            slave = open_instance(name, info)
         except Exception as error:  # fmpy raises plain Exceptions when the binary does not load
             raise RunError(f"{name}: cannot load {info.label()}: {' '.join(str(error).split())}") from None
         try:
@@ -93,7 +92,7 @@ class Instances:
             raise
         return slave
 
-    def release(self, slave: Slave) -> None:
+    def release(self, slave: Instance) -> None:
         slave.free()
 
 
@@ -134,7 +133,7 @@ class Execution:
         self.manager = manager or ScenarioManager([])
         self.instances = instances or Instances()
         self.output_interval = output_interval  # [s] a variable-step master lands on its points
-        self.slaves: dict[str, Slave] = {}
+        self.slaves: dict[str, Instance] = {}
         self.sigint = StopOnSigint()
         self.outcome = Outcome()
         self.time = start  # the last communication point reached [s]
@@ -206,7 +205,7 @@ class Execution:
             last = slave.messages[-1] if slave.messages else None
             try:
                 slave.set_value(end.variable, value)
-            except SlaveError:
+            except InstanceError:
                 refusal = slave.last_message()
             else:
                 logged = slave.messages[-1] if slave.messages else last

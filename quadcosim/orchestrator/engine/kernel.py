@@ -6,11 +6,13 @@ compiler, or when the compilation fails, it is None and every run takes the Pyth
 environment variable QUADCOSIM_KERNEL chooses: `off` (the Python path always), `on` (the kernel
 must build: an error otherwise), unset or `auto` (the kernel when it builds).
 
-`Kernel.bind` takes a FixedStep algorithm whose plan (quadcosim/orchestrator/engine/algorithm.py) holds only what
-kernel.c knows: FMI 2.0 slaves (quadcosim/orchestrator/fmi/slave.py) exchanging Reals, Integers, Booleans and
-Strings, unit conversions of Reals. Anything else (an FMI 3.0 slave, the adaptive master, a plan
-entry of a kind it does not know) gives None, and the run takes the Python path. Strings read are
-copied at once into buffers the kernel keeps per String output batch, freed with the batch; when
+`Kernel.bind` takes a FixedStep algorithm whose plan (quadcosim/orchestrator/engine/algorithm.py)
+holds only what kernel.c knows: the FMI 2.0 calls of the instances' call specs (`Instance.call_specs`,
+quadcosim/orchestrator/fmi/instance.py) exchanging Reals, Integers, Booleans and Strings, unit
+conversions of Reals. Anything else (an FMI 3.0 instance's calls, its derivatives among them, the
+adaptive master, a plan entry of a kind it does not know) gives None, and the run takes the
+Python path. Strings read are
+copied at once into buffers the kernel keeps per String output buffer, freed with it; when
 the recorder keeps Strings the kernel returns at every point, where the recorder copies them.
 Both paths make the same FMI calls with the same arguments in the same order, so their results
 are the same bit for bit (tests/orchestrator/test_kernel.py runs both).
@@ -35,7 +37,7 @@ from pathlib import Path
 
 from ..compiled import build_library
 from ..errors import UserError
-from ..fmi.slave import Slave
+from ..fmi.instance import CallSpec
 from .observer import Recorder
 
 SOURCE = Path(__file__).resolve().parent / "kernel.c"
@@ -123,8 +125,8 @@ class Run(ctypes.Structure):
 
 
 _LOADED: dict[str, object] = {}  # the source's hash -> the loaded library (or the reason it is not)
-#: The String copies of each String output batch the kernel reads (freed with the batch).
-_TEXTS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+#: The String copies of each String output buffer the kernel reads, by the buffer's id (freed with it).
+_TEXTS: dict[int, Texts] = {}
 
 
 def library():
@@ -169,7 +171,7 @@ class Kernel:
             return None
         slaves = [node.slave for node in algorithm.nodes]
         recorders = [o for o in observers if isinstance(o, Recorder)]
-        if any(type(s) is not Slave for s in slaves) or len(recorders) > 1:
+        if len(recorders) > 1:
             return None
         dll = library()
         if dll is None:
@@ -216,7 +218,7 @@ class Kernel:
     def advance(self, t: float, end: float, event_at: float, stop_at: float) -> float | None:
         """Steps from t [s] while t < end, up to the first point at or past `event_at` or `stop_at`
         (or a full recorder block, Ctrl-C, 20 ms); the point reached, None when Ctrl-C came before
-        any step. A failed call raises what Slave raises for it (SlaveError, Terminated)."""
+        any step. A failed call raises what the instance raises for it (InstanceError, Terminated)."""
         if self._failure is not None:
             slave, function, status = self._failure
             self._failure = None
@@ -258,15 +260,18 @@ def _copy_kind(dst, src) -> int:
     return _COPY[dst._type_]
 
 
-def _texts(dll, batch) -> Texts:
-    """The String copies of a String output batch, made once and freed with the batch."""
-    texts = _TEXTS.get(batch)
+def _texts(dll, buffer) -> Texts:
+    """The String copies of a String output buffer, made once and freed with the buffer."""
+    texts = _TEXTS.get(id(buffer))
     if texts is None:
-        n = batch.n
-        texts = Texts((ctypes.c_void_p * n)(), (ctypes.c_size_t * n)(), n)
-        weakref.finalize(batch, dll.qc_texts_free, texts)
-        _TEXTS[batch] = texts
+        n = len(buffer)
+        texts = _TEXTS[id(buffer)] = Texts((ctypes.c_void_p * n)(), (ctypes.c_size_t * n)(), n)
+        weakref.finalize(buffer, _free_texts, dll, id(buffer))
     return texts
+
+
+def _free_texts(dll, key: int) -> None:
+    dll.qc_texts_free(_TEXTS.pop(key))
 
 
 def _ops(dll, kind: str, node, m: int, slave: int) -> list[tuple[Op, str]]:
@@ -288,38 +293,39 @@ def _ops(dll, kind: str, node, m: int, slave: int) -> list[tuple[Op, str]]:
             op.multiple, op.base, op.base_index = m, _address(dst), j
             found.append((op, "secant"))
         return found
+    if kind not in ("rates", "derivatives", "step", "set", "get"):
+        raise _Unsupported
+    specs = s.call_specs(kind)
+    if specs is None or any(spec.fmi != 2 for spec in specs):  # kernel.c makes FMI 2.0 calls only
+        raise _Unsupported
     if kind in ("rates", "derivatives"):
         code = OP_RATES if kind == "rates" else OP_DERIVATIVES
-        return [
-            (_call(code, slave, s, name, b, orders=_address(orders)), name)
-            for b, orders, name in s.ordered_calls(kind)
-        ]
+        return [(_call(code, slave, spec, orders=_address(spec.orders)), spec.name) for spec in specs]
     if kind == "step":
-        fn = _fn(s.function("fmi2DoStep"))
-        return [(Op(kind=OP_STEP, slave=slave, multiple=m, fn=fn, component=s.component), "fmi2DoStep")]
-    if kind not in ("set", "get"):
-        raise _Unsupported
+        step = specs[0]
+        op = Op(kind=OP_STEP, slave=slave, multiple=m, fn=step.function, component=step.component)
+        return [(op, step.name)]
     found = []
-    for b, name in s.batched_calls(kind):
-        op = _call(OP_SET if kind == "set" else OP_GET, slave, s, name, b)
-        if kind == "get" and b.type == "String":
-            op.kind, op.texts = OP_GET_TEXT, ctypes.pointer(_texts(dll, b))
-        elif b.values._type_ not in _COPY:
+    for spec in specs:
+        op = _call(OP_SET if kind == "set" else OP_GET, slave, spec)
+        if kind == "get" and spec.buffer._type_ is ctypes.c_char_p:
+            op.kind, op.texts = OP_GET_TEXT, ctypes.pointer(_texts(dll, spec.buffer))
+        elif spec.buffer._type_ not in _COPY:
             raise _Unsupported
-        found.append((op, name))
+        found.append((op, spec.name))
     return found
 
 
-def _call(code: int, slave: int, s: Slave, name: str, batch, **more) -> Op:
-    """The operation of one FMI call `name` of slave `s` over a batch's value references and values."""
+def _call(code: int, slave: int, spec: CallSpec, **more) -> Op:
+    """The operation of one batched FMI call of slave index `slave`."""
     return Op(
         kind=code,
         slave=slave,
-        fn=_fn(s.function(name)),
-        component=s.component,
-        vr=_address(batch.vr),
-        count=batch.n,
-        values=_address(batch.values),
+        fn=spec.function,
+        component=spec.component,
+        vr=_address(spec.vr),
+        count=spec.count,
+        values=_address(spec.buffer),
         **more,
     )
 
@@ -350,7 +356,3 @@ def _copy(code: int, slave: int, dst, j: int, src, i: int, factor=1.0, offset=0.
 
 class _Unsupported(Exception):
     """A plan entry kernel.c cannot run."""
-
-
-def _fn(function) -> int:
-    return ctypes.cast(function, ctypes.c_void_p).value

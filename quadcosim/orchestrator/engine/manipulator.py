@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from ..fmi.slave import Slave
+from ..fmi.instance import Instance
 from ..systems.system import Endpoint
 
 
@@ -30,7 +30,7 @@ class ScenarioManager:
         self.applied = 0
         self.next_time = self.events[0].time if self.events else math.inf
 
-    def start(self, slaves: dict[str, Slave], step: float) -> None:
+    def start(self, slaves: dict[str, Instance], step: float) -> None:
         self.slaves = slaves
         self.slack = 1e-9 * step
 

@@ -11,7 +11,7 @@ from collections.abc import Callable
 import numpy as np
 
 from ..errors import UserError
-from ..fmi.slave import Slave
+from ..fmi.instance import Instance
 
 _TIME = struct.Struct("=d")
 
@@ -19,7 +19,7 @@ _TIME = struct.Struct("=d")
 class Observer:
     """Called by the execution: `start` once, `observe` at every communication point, `finish` once."""
 
-    def start(self, slaves: list[Slave], t: float) -> None:
+    def start(self, slaves: list[Instance], t: float) -> None:
         pass
 
     def observe(self, t: float) -> None:
@@ -70,7 +70,7 @@ class Recorder(Observer):
         self._pending: tuple | None = None  # the last point seen, not on the output grid: (Strings,)
         self._written = False  # the compiled loop wrote the slot of the next point observed
 
-    def start(self, slaves: list[Slave], t: float) -> None:
+    def start(self, slaves: list[Instance], t: float) -> None:
         fields, sources = [("time", np.float64)], []
         for slave in slaves:
             for batch in slave.outputs:
@@ -258,7 +258,7 @@ class Pacer(Observer):
         self.factor = factor
         self.lag = 0.0
 
-    def start(self, slaves: list[Slave], t: float) -> None:
+    def start(self, slaves: list[Instance], t: float) -> None:
         self._t0, self._wall0 = t, time.perf_counter()
 
     def observe(self, t: float) -> None:

@@ -2,9 +2,10 @@
 
 `read_fmu(path)` turns the modelDescription.xml of an FMI 2.0 or 3.0 co-simulation FMU into plain
 objects (`FmuInfo`, `Variable`, `Unit`), memoised by the file's SHA-256 (what is particular to
-FMI 3.0, its types, arrays and the features refused, is quadcosim/orchestrator/fmi/fmu3.py). `extract_fmu(info)`
-unpacks it into a folder of the per-user cache named by that hash (`quadcosim.cache`:
-`~/.cache/quadcosim/fmus/<sha256>` by default), so a second run of the same FMU does not unpack it again.
+FMI 3.0, its types, arrays and the features refused, is quadcosim/orchestrator/fmi/fmu3.py).
+`extract_fmu(info)` unpacks it into a folder of the per-user cache named by that hash
+(`quadcosim.cache`: `~/.cache/quadcosim/fmus/<sha256>` by default), so a second run of the same
+FMU does not unpack it again.
 """
 
 from __future__ import annotations
@@ -93,8 +94,8 @@ class FmuInfo:
     description: str | None = None
     #: DefaultExperiment: (startTime, stopTime, stepSize) [s], each None when not given
     default_experiment: tuple[float | None, float | None, float | None] = (None, None, None)
-    #: FMI 2.0 co-simulation: fmi2SetRealInputDerivatives and fmi2GetRealOutputDerivatives (the
-    #: highest order) are offered; never for FMI 3.0 (this master does not call them there)
+    #: fmi2SetRealInputDerivatives is offered (FMI 2.0 only: FMI 3.0 co-simulation has no input
+    #: derivatives), and the highest order of fmi2GetRealOutputDerivatives or fmi3GetOutputDerivatives
     can_interpolate_inputs: bool = False
     max_output_derivative_order: int = 0
 
@@ -237,9 +238,7 @@ def read_fmu(path: str | Path) -> FmuInfo:
         description=md.description,
         default_experiment=_experiment(md.defaultExperiment),
         can_interpolate_inputs=md.fmiVersion == "2.0" and bool(md.coSimulation.canInterpolateInputs),
-        max_output_derivative_order=int(md.coSimulation.maxOutputDerivativeOrder or 0)
-        if md.fmiVersion == "2.0"
-        else 0,
+        max_output_derivative_order=int(md.coSimulation.maxOutputDerivativeOrder or 0),
     )
     _INFOS[sha] = info
     return info

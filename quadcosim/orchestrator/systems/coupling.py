@@ -4,9 +4,10 @@ Each `Node` is one slave with its incoming links resolved to (target buffer, ind
 buffer, index[, factor, offset]) tuples, so moving values is a loop over prebuilt tuples.
 
 With the derivative coupling (`interpolate`) a connection is passed as a ramp, a value and its
-rate, where both ends can: the source FMU declares maxOutputDerivativeOrder >= 1, the target
-canInterpolateInputs, both variables are continuous Reals and both instances step every macro
-step (a step multiple is a sample and hold). A ramp's rate is the source's output derivative
+rate, where both ends can: the source FMU declares maxOutputDerivativeOrder >= 1 (FMI 2.0 or
+3.0), the target canInterpolateInputs (FMI 2.0: FMI 3.0 co-simulation has no input derivatives,
+so an FMI 3.0 input is always held), both variables are continuous Reals and both instances step
+every macro step (a step multiple is a sample and hold). A ramp's rate is the source's output derivative
 (a tangent: `tangents`) or, once the source has stepped, the slope from the value the target
 has to the source's new one (a secant: `slopes`); a linear transformation scales a derivative
 by its factor only. Every other connection holds its value over the step.
@@ -27,7 +28,7 @@ from dataclasses import dataclass
 
 from ..errors import UserError
 from ..fmi.fmu import Variable
-from ..fmi.slave import Slave
+from ..fmi.instance import Instance
 from .system import CheckedSystem
 
 
@@ -66,7 +67,7 @@ class Node:
     """One slave in the coupled system."""
 
     index: int
-    slave: Slave
+    slave: Instance
     feedthrough: bool  # some output depends directly on some input
     sources: frozenset[int]  # indices of the nodes that feed this one
     copies: tuple = ()  # (target values, j, source values, i)
@@ -137,7 +138,7 @@ def _cycle(names: list[str], edges: set[tuple[str, str]]) -> list[str]:
         seen.add(nxt)
 
 
-def couple(checked: CheckedSystem, slaves: dict[str, Slave]) -> tuple[list[Node], list[str]]:
+def couple(checked: CheckedSystem, slaves: dict[str, Instance]) -> tuple[list[Node], list[str]]:
     """Configure every slave's batches and resolve the links; returns (nodes in order, order)."""
     infos = checked.infos
     names = list(checked.system.instances)
@@ -197,11 +198,13 @@ def couple(checked: CheckedSystem, slaves: dict[str, Slave]) -> tuple[list[Node]
 
 def can_ramp(source: Node, target: Node, port: Port) -> bool:
     """True when both ends of `port` can pass it as a ramp (maxOutputDerivativeOrder >= 1 at the
-    source, canInterpolateInputs at the target, continuous Reals at both)."""
+    source, FMI 2.0 or 3.0; canInterpolateInputs at the target, FMI 2.0 only; continuous scalar
+    Reals at both, FMI 3.0's Float32 and Float64)."""
+    ends = (port.output, port.input)
     return (
         source.slave.info.max_output_derivative_order >= 1
         and target.slave.info.can_interpolate_inputs
-        and all(v.type == "Real" and v.variability == "continuous" for v in (port.output, port.input))
+        and all(v.kind == "Real" and not v.shape and v.variability == "continuous" for v in ends)
     )
 
 
