@@ -12,12 +12,13 @@ import pytest
 from fmpy.fmi1 import FMICallException
 from fmpy.validation import validate_fmu
 
-from tests.support import c_fmus3
+from tests.support import c_fmus, c_fmus3
 from tests.support.fmus_host import unpacked
 from tests.support.fmus_host3 import DISCARD, ERROR, OK, Instance3
 
-BUILDERS = {"Terminator3": c_fmus3.build_terminator3, "Types3": c_fmus3.build_types3}
-MODELS = {model.identifier: model for model in (c_fmus3.TERMINATOR3, c_fmus3.TYPES3)}
+BUILDERS = {"Terminator3": c_fmus3.build_terminator3, "Types3": c_fmus3.build_types3,
+            "Motors3": c_fmus3.build_motors3}  # fmt: skip
+MODELS = {model.identifier: model for model in (c_fmus3.TERMINATOR3, c_fmus3.TYPES3, c_fmus3.MOTORS3)}
 START = c_fmus3.TYPES3_START
 T_END, U = c_fmus3.TERMINATOR_T_END, c_fmus3.TERMINATOR_U
 
@@ -42,7 +43,7 @@ def test_fmpy_validation_finds_no_problem(fmus, name):
 @pytest.mark.parametrize("name", BUILDERS)
 def test_model_description_declares_the_tables_types_units_shapes_and_dependencies(fmus, name):
     md, model = fmpy.read_model_description(str(fmus[name])), MODELS[name]
-    assert md.fmiVersion == "3.0"
+    assert md.fmiVersion == "3.0" and md.coSimulation.maxOutputDerivativeOrder == model.derivative_order
     assert [(v.name, v.valueReference, v.type, v.unit, v.shape) for v in md.modelVariables] == [
         (v.name, k, v.type, v.unit, v.shape) for k, v in enumerate(model.variables)
     ]
@@ -116,6 +117,34 @@ def test_terminator3_ends_at_t_end_as_its_ending_says(fmus):
 def test_terminator3_alone_under_simulate_fmu_records_the_step_that_ends_it(fmus):
     result = fmpy.simulate_fmu(str(fmus["Terminator3"]))
     assert result["time"][-1] == pytest.approx(0.4) and result["y"][-1] == pytest.approx(U * T_END)
+
+
+def test_motors3_gives_the_rotor_speeds_derivatives_of_the_voltages_set_last(fmus):
+    host = started(fmus["Motors3"], w1_0=100.0, w2_0=50.0)
+    host.set(V1=1.0, V2=20.0, V3=-1.0, V4=6.0)  # V2 and V3 clamped to [0, 12] V
+    w = ["w1", "w2", "w3", "w4"]
+    vr = [host.variables[name].valueReference for name in w]
+    k, a = c_fmus.MOTOR_K, c_fmus.MOTOR_A
+    assert host.fmu.getOutputDerivatives(vr, [1] * 4) == [-a * 100.0 + k, -a * 50.0 + 12 * k, 0.0, 6 * k]
+    host.step(0.001)
+    speeds = host.get(*w)
+    assert host.fmu.getOutputDerivatives(vr[:1], [1]) == [-a * speeds[0] + k * 1.0]
+    host.free()
+
+
+def test_output_derivatives_are_refused_where_not_declared_or_asked_wrong(fmus):
+    motors = started(fmus["Motors3"])
+    w1, v1 = motors.variables["w1"].valueReference, motors.variables["V1"].valueReference
+    for refs, order, said in (([w1], 2, "order 2 of w1 is not 1 .. 1"), ([v1], 1, "V1 is not an output")):
+        with pytest.raises(FMICallException):
+            motors.fmu.getOutputDerivatives(refs, [order])
+        assert motors.errors()[-1] == f"fmi3GetOutputDerivatives: {said}"
+    motors.free()
+    types = started(fmus["Types3"])  # maxOutputDerivativeOrder 0
+    with pytest.raises(FMICallException):
+        types.fmu.getOutputDerivatives([types.variables["f64_out"].valueReference], [1])
+    assert types.errors()[-1] == "fmi3GetOutputDerivatives: not supported by Types3"
+    types.free()
 
 
 def test_a_changed_table_is_another_build(fmus):

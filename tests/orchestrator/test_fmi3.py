@@ -5,7 +5,10 @@ Alone they equal `fmpy.simulate_fmu` value for value on the same grid; every FMI
 crosses a connection (Binary passed through) and is recorded exactly, arrays one column per
 element; types that cannot hold each other's values do not connect; terminateSimulation, fmi3Discard
 with it and an early return end the run complete at lastSuccessfulTime; the adaptive master rolls
-FMI 3.0 states back; clocks are refused with one line.
+FMI 3.0 states back; clocks are refused with one line. Under the derivative coupling an FMI 3.0
+FMU's output derivatives (fmi3GetOutputDerivatives, Motors3) feed ramps into FMI 2.0 inputs and
+its own inputs are held (FMI 3.0 co-simulation sets no input derivatives); the compiled kernel
+leaves such a plan to the Python path.
 """
 
 from __future__ import annotations
@@ -24,10 +27,11 @@ import quadcosim
 from quadcosim.cli import main
 from quadcosim.orchestrator.errors import UserError
 from quadcosim.orchestrator.fmi.fmu import read_fmu
-from quadcosim.orchestrator.fmi.instance import InstanceError
+from quadcosim.orchestrator.fmi.instance import InstanceError, open_instance
 from quadcosim.orchestrator.fmi.instance3 import Fmi3Instance
 from quadcosim.orchestrator.results.files import load_csv
-from quadcosim.orchestrator.runs.run import RunOptions, execute, prepare
+from quadcosim.orchestrator.runs.run import RunOptions, execute, load_system, prepare
+from quadcosim.orchestrator.runs.scenario import load_scenario
 from quadcosim.orchestrator.runs.single import fmu_run
 from quadcosim.orchestrator.systems.system import (
     Connection,
@@ -37,11 +41,15 @@ from quadcosim.orchestrator.systems.system import (
     check_system,
     check_values,
 )
+from quadcosim.quadrotor import QUADROTOR
 from quadcosim.sweep.worker import ReusedInstances
 from tests.support import c_fmus, c_fmus3
+from tests.support.kernel import both
+from tests.support.runs import true_errors
 
 START = c_fmus3.TYPES3_START
 SCALARS = [prefix for prefix, _ in c_fmus3.SCALARS]
+ROTORS = range(1, 5)
 
 
 @pytest.fixture(scope="module")
@@ -51,6 +59,10 @@ def fmus():
         "Types3": c_fmus3.build_types3(),
         "Types": c_fmus.build_types(),
         "Terminator": c_fmus.build_terminator(),
+        "Motors3": c_fmus3.build_motors3(),
+        "Motors3 without derivatives": c_fmus.build(
+            dataclasses.replace(c_fmus3.MOTORS3, derivative_order=0), None, c_fmus3.FMI3
+        ),
     }
 
 
@@ -314,3 +326,73 @@ def test_fmi3_messages_go_to_their_own_instance_of_two_of_one_name(fmus):
     finally:
         first.free()
         second.free()
+
+
+# --------------------------------------------------------------- output derivatives of an FMI 3.0 FMU
+def test_an_fmi3_instance_gets_its_output_derivatives_through_fmi3getoutputderivatives(fmus):
+    info = read_fmu(fmus["Motors3"])
+    assert info.max_output_derivative_order == 1 and not info.can_interpolate_inputs
+    slave = open_instance("motors", info)
+    try:
+        slave.instantiate(0.0, 1.0)
+        slave.set_value("w2_0", 100.0)
+        slave.enter_initialization_mode()
+        slave.exit_initialization_mode()
+        voltages = [info.variables[f"V{i}"] for i in ROTORS]
+        speeds = [info.variables[f"w{i}"] for i in ROTORS]
+        slave.configure(voltages, speeds)
+        slave.configure_derivatives([], speeds[1:])
+        slave.inputs[0].values[:] = [0.0, 2.0, 0.0, 0.0]
+        slave.set_inputs()
+        slave.get_derivatives()
+        assert slave.derivatives.names == ("w2", "w3", "w4")
+        assert list(slave.derivatives.values) == [-c_fmus.MOTOR_A * 100.0 + c_fmus.MOTOR_K * 2.0, 0.0, 0.0]
+        assert [spec.name for spec in slave.call_specs("derivatives")] == ["fmi3GetOutputDerivatives"]
+        with pytest.raises(ValueError, match="motors: FMI 3.0 co-simulation sets no input derivatives"):
+            slave.configure_derivatives(voltages, speeds)
+    finally:
+        slave.free()
+
+
+def motors3_errors(fmus, master: str, coupling: str, derivatives: bool = True) -> tuple[list[str], float]:
+    """The ramps and the largest attitude error [rad] of the hover recovery up to 0.5 s at 2 ms with
+    the propulsion replaced by Motors3 (`derivatives` False: the same FMU declaring none)."""
+    fmu = fmus["Motors3"] if derivatives else fmus["Motors3 without derivatives"]
+    scenario = load_scenario("hover-recovery", QUADROTOR)
+    options = RunOptions(step=2e-3, stop=0.5, master=master, coupling=coupling, replace={"propulsion": fmu})
+    prepared = prepare(scenario, options, load_system(options, QUADROTOR, scenario), QUADROTOR)
+    result = execute(prepared)
+    assert result.complete, result.error
+    return result.settings["ramps"], true_errors(prepared, result)["attitude [rad]"]
+
+
+@pytest.mark.parametrize("master", ["gauss-seidel", "jacobi"])
+def test_an_fmi3_source_feeds_ramps_into_fmi2_targets_and_its_own_inputs_are_held(fmus, master):
+    """FMI 3.0 co-simulation has output derivatives but no input derivatives: the rotor speeds of
+    Motors3 (FMI 3.0) reach the FMI 2.0 body as ramps, the controller's voltages stay held."""
+    ramps, _ = motors3_errors(fmus, master, "derivatives")
+    assert {r for r in ramps if "propulsion" in r} == {f"propulsion.w{i} -> body.w{i}" for i in ROTORS}
+    assert not [r for r in ramps if "-> propulsion." in r]
+    without, _ = motors3_errors(fmus, master, "derivatives", derivatives=False)
+    assert without == [r for r in ramps if "propulsion" not in r]
+
+
+def test_jacobi_extrapolates_with_the_fmi3_derivatives_and_leaves_the_limit_cycle_of_2_ms(fmus):
+    """At 2 ms the held rotor speeds put Jacobi in a limit cycle at the voltage clamps (3e-2 rad);
+    the tangents of fmi3GetOutputDerivatives keep it near the reference."""
+    _, constant = motors3_errors(fmus, "jacobi", "constant")
+    _, held = motors3_errors(fmus, "jacobi", "derivatives", derivatives=False)
+    _, ramps = motors3_errors(fmus, "jacobi", "derivatives")
+    assert constant > 1e-2 and held > 1e-2 and ramps < 2e-3, (constant, held, ramps)
+
+
+@pytest.mark.parametrize("master", ["gauss-seidel", "jacobi"])
+def test_a_plan_with_fmi3_derivative_calls_takes_the_python_path(fmus, monkeypatch, calls, master):
+    """The compiled kernel makes FMI 2.0 calls only: with QUADCOSIM_KERNEL=on the run still takes
+    the Python path, and gives what QUADCOSIM_KERNEL=off gives."""
+    replace = {"propulsion": fmus["Motors3"]}
+    run = lambda: quadcosim.run(  # noqa: E731
+        "hover-recovery", stop=0.1, master=master, coupling="derivatives", replace=replace
+    )
+    result = both(monkeypatch, calls, run, uses_kernel=False)
+    assert result.complete and "propulsion.w1 -> body.w1" in result.settings["ramps"]

@@ -100,7 +100,8 @@ class Variable:
 @dataclass(frozen=True)
 class Model:
     """A C FMU: its model identifier (also the C file's stem, lower case), variables, enumeration
-    type (name, items) and default experiment [s]."""
+    type (name, items), default experiment [s] and the highest order of output derivatives it
+    gives (FMI 3.0 only: the FMI 2.0 skeleton gives none)."""
 
     identifier: str
     description: str
@@ -108,6 +109,7 @@ class Model:
     stop_time: float
     step_size: float
     enumeration: tuple[str, tuple[str, ...]] | None = None
+    derivative_order: int = 0
 
     @property
     def source(self) -> Path:

@@ -10,15 +10,21 @@ on FMI 3.0 FMUs that are not ours.
     input with direct feedthrough, the UInt32 output `steps` (none), the tunable parameter `gain`
     and two array outputs, a_out[3] (Float64) and m_out[2, 2] (Int16) (c_fmus/types3.c). Outputs
     and inputs of a type match, so two instances can be wired output -> input.
+  - Motors3 (`build_motors3`): c_fmus.MOTORS (the contract of the Propulsion: V1..V4 [V], phase,
+    w1..w4 [rad/s], w1_0..w4_0 [rad/s]) as FMI 3.0 Float64s and an Int32, which gives the first
+    derivatives of w1..w4 through fmi3GetOutputDerivatives (maxOutputDerivativeOrder 1,
+    c_fmus/motors3.c).
 
 Each FMU is one small C model over one skeleton of the FMI 3.0 co-simulation API
 (c_fmus/fmi3_cosimulation.c, c_fmus/model3.h: every argument checked, errors answer fmi3Error with
-a logged message, FMU states can be got, set and freed, every FMI 3.0 function exported, as fmpy
-loads them all). The variables below are the one source of the modelDescription.xml (units,
-TypeDefinitions, ModelStructure Output and InitialUnknown with dependencies, DefaultExperiment) and
-of the C header variables.h (gcc -std=c99 -Werror, fmpy's FMI 3.0 headers). A variable's value
-reference is its position, 0 being the independent variable `time` that FMI 3.0 requires. They
-are built and cached as the FMI 2.0 ones are (tests/support/c_fmus.py, `build`).
+a logged message, FMU states can be got, set and freed, output derivatives given up to the
+model's `derivative_order`, every FMI 3.0 function exported, as fmpy loads them all). The
+variables below are the one source of the modelDescription.xml (units, TypeDefinitions,
+ModelStructure Output and InitialUnknown with dependencies, DefaultExperiment,
+maxOutputDerivativeOrder) and of the C header variables.h (gcc -std=c99 -Werror, fmpy's FMI 3.0
+headers). A variable's value reference is its position, 0 being the independent variable `time`
+that FMI 3.0 requires. They are built and cached as the FMI 2.0 ones are
+(tests/support/c_fmus.py, `build`).
 """
 
 from __future__ import annotations
@@ -140,6 +146,16 @@ TYPES3 = model(
     enumeration=("Mode", MODE_ITEMS),
 )  # fmt: skip
 
+#: Motors3: Motors' variables in FMI 3.0 types, with the rotor speeds' derivatives.
+MOTORS3 = model(
+    "Motors3",
+    c_fmus.MOTORS.description + "; the first derivatives of w1..w4",
+    tuple(map(as_fmi3, c_fmus.MOTORS.variables)),
+    stop_time=c_fmus.MOTORS.stop_time,
+    step_size=c_fmus.MOTORS.step_size,
+    derivative_order=1,
+)
+
 
 def _text(value) -> str:
     """A start value as modelDescription.xml writes it."""
@@ -156,7 +172,8 @@ def model_description(model: c_fmus.Model, token: str) -> str:
     ET.SubElement(root, "CoSimulation", modelIdentifier=model.identifier, needsExecutionTool="false",
                   canBeInstantiatedOnlyOncePerProcess="false", canGetAndSetFMUState="true",
                   canSerializeFMUState="false", providesDirectionalDerivative="false",
-                  canHandleVariableCommunicationStepSize="true", maxOutputDerivativeOrder="0",
+                  canHandleVariableCommunicationStepSize="true",
+                  maxOutputDerivativeOrder=str(model.derivative_order),
                   providesIntermediateUpdate="false", canReturnEarlyAfterIntermediateUpdate="false",
                   hasEventMode="false")
     c_fmus.unit_definitions(root, model)
@@ -231,7 +248,8 @@ def c_header(model: c_fmus.Model, token: str) -> str:
     START_VALUES)."""
     lines = [f"/* variables.h of {model.identifier}: written by tests/support/c_fmus3.py; do not edit. */",
              f"#define MODEL_NAME {_c_string(model.identifier)}", f"#define MODEL_TOKEN {_c_string(token)}",
-             f"#define N_VARIABLES {len(model.variables)}"]
+             f"#define N_VARIABLES {len(model.variables)}",
+             f"#define MAX_OUTPUT_DERIVATIVE_ORDER {model.derivative_order}"]
     if model.enumeration is not None:
         lines.append(f"#define N_{model.enumeration[0].upper()}_ITEMS {len(model.enumeration[1])}")
     counts: dict[str, int] = {}
@@ -267,12 +285,17 @@ def build_types3(folder: Path | str | None = None) -> Path:
     return c_fmus.build(TYPES3, folder, FMI3)
 
 
+def build_motors3(folder: Path | str | None = None) -> Path:
+    """Motors3.fmu (see the module's docstring and c_fmus/motors3.c)."""
+    return c_fmus.build(MOTORS3, folder, FMI3)
+
+
 def main(argv: list[str]) -> int:
-    """`python -m tests.support.c_fmus3 FOLDER`: the two FMUs into FOLDER."""
+    """`python -m tests.support.c_fmus3 FOLDER`: the three FMUs into FOLDER."""
     if len(argv) != 1:
         print("usage: python -m tests.support.c_fmus3 FOLDER", file=sys.stderr)
         return 2
-    for make in (build_terminator3, build_types3):
+    for make in (build_terminator3, build_types3, build_motors3):
         print(make(argv[0]))
     return 0
 

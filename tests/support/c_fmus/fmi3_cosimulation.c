@@ -7,8 +7,10 @@
  * when the model stopped before the step's end), with fmi3Discard and terminateSimulation, or
  * returned early; lastSuccessfulTime is always the time the model reached.
  * Arrays: a variable of N elements takes N values of the values[] array, in row-major order.
- * FMU states: get, set and free. Not supported (fmi3Error): event mode, clocks, model exchange,
- * scheduled execution, configuration mode, derivatives, serialization, dependencies at run time.
+ * FMU states: get, set and free. Output derivatives (fmi3GetOutputDerivatives) of the Float64
+ * outputs up to the model's MAX_OUTPUT_DERIVATIVE_ORDER, when it is 1 or more (model3.h,
+ * model_derivative). Not supported (fmi3Error): event mode, clocks, model exchange, scheduled
+ * execution, configuration mode, other derivatives, serialization, dependencies at run time.
  */
 #include <stdarg.h>
 #include <stdio.h>
@@ -516,6 +518,31 @@ fmi3Status fmi3FreeFMUState(fmi3Instance instance, fmi3FMUState *FMUState)
     return fmi3OK;
 }
 
+/* ------------------------------------------------------------------------ output derivatives */
+
+#if MAX_OUTPUT_DERIVATIVE_ORDER > 0
+fmi3Status fmi3GetOutputDerivatives(fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr,
+                                    const fmi3Int32 orders[], fmi3Float64 values[], size_t nValues)
+{
+    const char *function = "fmi3GetOutputDerivatives";
+    Instance *inst = instance_in(instance, function, STEP | ENDED);
+    size_t k, e, n = 0;
+    if (inst == NULL || !access_ok(inst, function, vr, nvr, values, nValues, T_FLOAT64)) return fmi3Error;
+    if (nvr > 0 && orders == NULL) return REFUSE(inst, "%s: orders is NULL", function);
+    for (k = 0; k < nvr; k++) {
+        if (VARIABLES[vr[k]].kind != KIND_OUTPUT)
+            return REFUSE(inst, "%s: %s is not an output", function, VARIABLES[vr[k]].name);
+        if (orders[k] < 1 || orders[k] > MAX_OUTPUT_DERIVATIVE_ORDER)
+            return REFUSE(inst, "%s: order %d of %s is not 1 .. %d", function, (int)orders[k],
+                          VARIABLES[vr[k]].name, MAX_OUTPUT_DERIVATIVE_ORDER);
+    }
+    for (k = 0; k < nvr; k++)
+        for (e = 0; e < VARIABLES[vr[k]].size; e++)
+            values[n++] = model_derivative(&inst->now.values, VARIABLES[vr[k]].at + e, orders[k]);
+    return fmi3OK;
+}
+#endif
+
 /* ------------------------------------------------------------------------ not supported */
 
 static fmi3Status unsupported(fmi3Instance instance, const char *function)
@@ -614,8 +641,10 @@ fmi3Status fmi3GetNominalsOfContinuousStates(fmi3Instance instance, fmi3Float64 
 fmi3Status fmi3GetNumberOfEventIndicators(fmi3Instance instance, size_t *nEventIndicators) { NOT_SUPPORTED; }
 fmi3Status fmi3GetNumberOfContinuousStates(fmi3Instance instance, size_t *nContinuousStates) { NOT_SUPPORTED; }
 fmi3Status fmi3EnterStepMode(fmi3Instance instance) { NOT_SUPPORTED; }
+#if MAX_OUTPUT_DERIVATIVE_ORDER == 0
 fmi3Status fmi3GetOutputDerivatives(fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr,
                                     const fmi3Int32 orders[], fmi3Float64 values[], size_t nValues)
 { NOT_SUPPORTED; }
+#endif
 fmi3Status fmi3ActivateModelPartition(fmi3Instance instance, fmi3ValueReference clockReference,
                                       fmi3Float64 activationTime) { NOT_SUPPORTED; }

@@ -4,7 +4,8 @@
  * MODEL_TOKEN, N_VARIABLES and the table VARIABLES (a variable's value reference is its index;
  * value reference 0 is the independent variable `time`), for each variable VR_<NAME> and
  * AT_<NAME> (where its first element is in the array of its type), the counts N_FLOAT32 ..
- * N_BINARY of the elements of each type, and START_VALUES(v), which sets every start value.
+ * N_BINARY of the elements of each type, START_VALUES(v), which sets every start value, and
+ * MAX_OUTPUT_DERIVATIVE_ORDER, the model's maxOutputDerivativeOrder.
  */
 #ifndef MODEL3_H
 #define MODEL3_H
@@ -78,5 +79,11 @@ void model_outputs(Values *v);
 /* Advances the states from v->time by h > 0 [s] with the inputs held; returns the time reached
    (v->time + h unless the step ended otherwise) and says how it ended in *ending. */
 double model_step(Values *v, double h, fmi3Boolean early_return_allowed, Ending *ending);
+
+#if MAX_OUTPUT_DERIVATIVE_ORDER > 0
+/* The time derivative of order 1 .. MAX_OUTPUT_DERIVATIVE_ORDER of the Float64 output element
+   v->float64[at] now, for fmi3GetOutputDerivatives. */
+double model_derivative(const Values *v, size_t at, int order);
+#endif
 
 #endif
