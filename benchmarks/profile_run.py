@@ -7,7 +7,7 @@ cProfile counts the time of each Python function without its callees (a built-in
 getattr or math.sin is counted with the functions that call it). A ctypes call into an FMU
 is no Python function: its time, less the Python the FMU runs (the slave, pythonfmu's get/set,
 quadcosim/components/), stays with the master's function that made the call. So the master's hot-path
-functions (`Slave.set_inputs`, `get_outputs`, `do_step`) hold the cost of ctypes and of
+functions (`Instance.set_inputs`, `get_outputs`, `do_step`) hold the cost of ctypes and of
 pythonfmu's C++ wrapper besides their own few lines; with the compiled kernel
 (quadcosim/orchestrator/engine/kernel.py) its one ctypes call holds the whole loop's C: the calls, the copies, the
 recording. cProfile slows every Python call, so the shares, not the absolute times, are the
@@ -25,8 +25,8 @@ from .workload import STEPS
 
 #: Origin of a function by its file: the first pattern found in the path wins.
 ORIGINS = (
-    ("/orchestrator/kernel.py", "master: the compiled loop, its FMI calls (pythonfmu's C++ inside)"),
-    ("/orchestrator/slave.py", "master: FMI calls (ctypes + pythonfmu's C++ inside)"),
+    ("/orchestrator/engine/kernel.py", "master: the compiled loop, its FMI calls (pythonfmu's C++ inside)"),
+    ("/orchestrator/fmi/instance", "master: FMI calls (ctypes + pythonfmu's C++ inside)"),
     ("/orchestrator/", "master: the rest"),
     ("/pythonfmu/", "pythonfmu's Python (fmi2slave.py)"),
     ("/fmus/runtime/", "slaves: SlaveBase (quadcosim/fmus/runtime)"),

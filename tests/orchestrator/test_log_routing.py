@@ -1,5 +1,5 @@
 """FMU messages reach the run whose instance logged them, whatever the instances are called
-(quadcosim/orchestrator/fmi/slave.py routes by the handle of each instance's callbacks)."""
+(quadcosim/orchestrator/fmi/instance2.py routes by the handle of each instance's callbacks)."""
 
 from __future__ import annotations
 
