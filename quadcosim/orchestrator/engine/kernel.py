@@ -7,13 +7,13 @@ environment variable QUADCOSIM_KERNEL chooses: `off` (the Python path always), `
 must build: an error otherwise), unset or `auto` (the kernel when it builds).
 
 `Kernel.bind` takes a FixedStep algorithm whose plan (quadcosim/orchestrator/engine/algorithm.py)
-holds only what kernel.c knows: the FMI 2.0 calls of the instances' call specs (`Instance.call_specs`,
-quadcosim/orchestrator/fmi/instance.py) exchanging Reals, Integers, Booleans and Strings, unit
-conversions of Reals. Anything else (an FMI 3.0 instance's calls, its derivatives among them, the
-adaptive master, a plan entry of a kind it does not know) gives None, and the run takes the
-Python path. Strings read are
-copied at once into buffers the kernel keeps per String output buffer, freed with it; when
-the recorder keeps Strings the kernel returns at every point, where the recorder copies them.
+holds only what kernel.c knows: the FMI 2.0 calls of the instances' call specs
+(`Instance.call_specs`, quadcosim/orchestrator/fmi/instance.py) exchanging Reals, Integers,
+Booleans and Strings, unit conversions of Reals. Anything else (an FMI 3.0 instance's calls, its
+derivatives among them, the adaptive master, a plan entry of a kind it does not know) gives None,
+and the run takes the Python path. Strings read are copied at once into buffers the kernel keeps
+per String output buffer, freed with it; when the recorder keeps Strings the kernel returns at
+every point, where the recorder copies them.
 Both paths make the same FMI calls with the same arguments in the same order, so their results
 are the same bit for bit (tests/orchestrator/test_kernel.py runs both).
 
