@@ -347,9 +347,28 @@ def test_an_fmi3_instance_gets_its_output_derivatives_through_fmi3getoutputderiv
         slave.get_derivatives()
         assert slave.derivatives.names == ("w2", "w3", "w4")
         assert list(slave.derivatives.values) == [-c_fmus.MOTOR_A * 100.0 + c_fmus.MOTOR_K * 2.0, 0.0, 0.0]
-        assert [spec.name for spec in slave.call_specs("derivatives")] == ["fmi3GetOutputDerivatives"]
+        (spec,) = slave.call_specs("derivatives")  # what a compiled caller would make of it
+        assert (spec.fmi, spec.name, spec.count, spec.size, list(spec.orders)) == (
+            3, "fmi3GetOutputDerivatives", 3, 3, [1, 1, 1]
+        )  # fmt: skip
+        (step,) = slave.call_specs("step")
+        assert spec.buffer is slave.derivatives.values and spec.component == step.component and step.fmi == 3
         with pytest.raises(ValueError, match="motors: FMI 3.0 co-simulation sets no input derivatives"):
             slave.configure_derivatives(voltages, speeds)
+    finally:
+        slave.free()
+
+
+def test_a_binary_batch_has_no_call_spec_since_python_converts_its_values(fmus):
+    info = read_fmu(fmus["Types3"])
+    slave = open_instance("types", info)
+    try:
+        slave.instantiate(0.0, 1.0)
+        slave.configure([info.variables["f64_in"], info.variables["x_in"]], info.outputs)
+        assert slave.call_specs("set") is None and slave.call_specs("get") is None
+        slave.configure([info.variables["f64_in"]], [info.variables["f64_out"]])
+        specs = slave.call_specs("get")
+        assert [(spec.fmi, spec.name, spec.size) for spec in specs] == [(3, "fmi3GetFloat64", 1)]
     finally:
         slave.free()
 
