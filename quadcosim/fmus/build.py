@@ -10,6 +10,7 @@ whose sources hash to H (first 12 hex digits h), resources/ holds
     _quadcosim_<fmu>_<h>/fmus/interface/    quadcosim.fmus.interface: the interface tables
     _quadcosim_<fmu>_<h>/fmus/runtime/      quadcosim.fmus.runtime: SlaveBase and its parts
     _quadcosim_<fmu>_<h>/fmus/slaves/       quadcosim.fmus.slaves: the slave classes
+    shim_python.txt                         with the shim: the Python it loads in a host without one
 
 so the package stands in for `quadcosim` and the script's imports of `quadcosim.` are rewritten
 to it. The GUID is a hash of H and the model name, so it changes exactly when the sources do.
@@ -17,7 +18,9 @@ to it. The GUID is a hash of H and the model name, so it changes exactly when th
 With a C compiler (quadcosim/fmus/shim/toolchain.py) the FMU's library for linux64, and for win64 with
 mingw-w64, is the shim of quadcosim/fmus/shim/ in front of pythonfmu's, and the FMU declares input
 interpolation and output derivatives (DERIVATIVES = True); a platform without a compiler gets no
-binary. Without gcc the FMU is pythonfmu's alone, without derivatives. The platforms are part of H.
+binary. Without gcc the FMU is pythonfmu's alone, without derivatives. The platforms are part of H,
+and so is the Python the linux64 shim records (resources/shim_python.txt: quadcosim/fmus/shim/python.py),
+so that `quadcosim build` makes a new FMU when that Python moves.
 FMUs built on demand go to the per-user cache (`quadcosim.cache`), one folder per version:
 `<cache>/build/<name>-<h>/<name>.fmu`, never into the installed package.
 
@@ -49,6 +52,7 @@ from .. import components
 from ..cache import cache_dir
 from .runtime.description import fmu_guid
 from .shim import build as shim
+from .shim.python import record as python_record
 from .shim.toolchain import compilers
 
 FMUS_DIR = Path(__file__).resolve().parent
@@ -147,7 +151,8 @@ def _sources_state(fmu: Fmu) -> tuple[str, int]:
 
         versions += f"pythonfmu3 {pythonfmu3.__version__}\0"
     else:
-        versions += f"shim {' '.join(sorted(compilers()))}\0"
+        platforms = sorted(compilers())
+        versions += f"shim {' '.join(platforms)}\0{python_record() if 'linux64' in platforms else ''}\0"
     paths = sources(fmu)
     stamps = tuple(_stamp(path) for path in paths)
     key = (versions, stamps)

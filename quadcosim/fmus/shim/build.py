@@ -3,7 +3,9 @@
 `install(fmu, model, compilers)` rewrites an FMU archive pythonfmu has built: for each platform of
 `compilers`, pythonfmu's `binaries/<platform>/<model>.so|.dll` becomes `<model>_pythonfmu.so|.dll`
 beside it, and the shim takes its name. A platform without a compiler loses its binary: pythonfmu's
-alone would contradict the modelDescription, which declares the derivative calls. shim.c is
+alone would contradict the modelDescription, which declares the derivative calls. With linux64, the
+archive gets `resources/shim_python.txt` too: the Python the shim starts when its host has none
+(quadcosim/fmus/shim/python.py). shim.c is
 compiled with `shim_model.h`, written here from the FMU's interface table (`header`): per value
 reference the variable's name, whether it is an input or an output with derivatives, their
 order, and its partner (quadcosim/fmus/runtime/derivatives.py).
@@ -27,11 +29,12 @@ from ..interface.propulsion import PROPULSION
 from ..interface.rigid_body import RIGID_BODY
 from ..interface.table import Table
 from ..runtime.derivatives import partners
+from . import python
 
 HERE = Path(__file__).resolve().parent
 SHIM_C = HERE / "shim.c"
 #: The files the shim is made from (an FMU's sources include them).
-SOURCES = (SHIM_C, HERE / "build.py", HERE / "toolchain.py")
+SOURCES = (SHIM_C, HERE / "build.py", HERE / "toolchain.py", HERE / "python.py")
 EXTENSIONS = {"linux64": ".so", "win64": ".dll"}
 #: Flags besides -O2 and the include folders, per platform.
 FLAGS = {
@@ -125,6 +128,8 @@ def install(fmu: Path, model: str, compilers: Mapping[str, str]) -> None:
                     archive.writestr(f"{folder}/{model}_pythonfmu{EXTENSIONS[platform]}", source.read(info))
                     archive.write(shims[platform], info.filename)
                     shipped.add(platform)
+            if "linux64" in shims:
+                archive.writestr(f"resources/{python.RECORD}", python.record())
             if shipped != set(shims):
                 missing = ", ".join(sorted(set(shims) - shipped))
                 raise ShimBuildError(f"{fmu}: pythonfmu's archive has no library for {missing}")
