@@ -10,8 +10,9 @@
  * `-o NAME=VR`, in %.17g.
  *
  * Exit status: 0 done, 1 the FMU failed (message on stderr), 2 bad command line.
- * A pythonfmu FMU needs libpython in the process: run it with LD_PRELOAD and PYTHONPATH as
- * `quadcosim env` prints them.
+ * Our pythonfmu FMUs load their Python themselves on the machine that built them (their shim,
+ * quadcosim/fmus/shim/); other pythonfmu FMUs need libpython in the process: run the host with
+ * LD_PRELOAD and PYTHONPATH as `quadcosim env` prints them.
  */
 #include <dlfcn.h>
 #include <limits.h>
@@ -191,7 +192,7 @@ int main(int argc, char **argv) {
     }
     c = fmu.instantiate("instance", fmi2CoSimulation, argv[3], resource_uri, &callbacks, fmi2False, fmi2True);
     if (c == NULL) {
-        fprintf(stderr, "host: fmi2Instantiate failed (wrong GUID, or no libpython: see quadcosim env)\n");
+        fprintf(stderr, "host: fmi2Instantiate failed (the FMU's message, if any, is above)\n");
         dlclose(fmu.library);
         return 1;
     }
