@@ -357,8 +357,13 @@ def test_host_rejects_a_bad_command_line(host):
     assert done.returncode == 2 and "STEPS" in done.stderr
 
 
-def test_host_runs_the_whole_quadrotor_as_one_container_fmu(host, printed_env, params, tmp_path):
-    """`export-fmu`'s single FMU, hover recovery from 10 deg, in C and in fmpy: the same numbers."""
+@pytest.mark.parametrize("setup", ["none", "quadcosim env"])
+def test_host_runs_the_whole_quadrotor_as_one_container_fmu(host, printed_env, bare, params, tmp_path, setup):
+    """`export-fmu`'s single FMU, hover recovery from 10 deg, in C and in fmpy: the same numbers, with
+    no environment (fmpy's container loads our three FMUs, whose shims load Python) or `quadcosim env`'s."""
+    if setup == "none" and "linux64" not in compilers():
+        pytest.skip("no C compiler: the FMUs carry no shim")
+    env, cwd = bare if setup == "none" else (host_env(printed_env), None)
     container = export_fmu(tmp_path / "quadrotor.fmu")
     md = read_model_description(str(container))
     vrs = {v.name: v.valueReference for v in md.modelVariables}
@@ -367,7 +372,7 @@ def test_host_runs_the_whole_quadrotor_as_one_container_fmu(host, printed_env, p
     settings = {f"propulsion.w{i}_0": params.hover_speed for i in range(1, 5)}
     settings |= {"body.z0": 1.0, "body.phi0": tilt, "body.theta0": tilt, "body.psi0": tilt}
     outputs = ("body.z", "body.phi", "body.theta", "body.psi", "propulsion.w1", "controller.V1")
-    done, rows = run_host(host, unzipdir, md, vrs, settings, outputs, host_env(printed_env), steps=500)
+    done, rows = run_host(host, unzipdir, md, vrs, settings, outputs, env, steps=500, cwd=cwd)
     assert done.returncode == 0, done.stderr
     reference = run_fmpy(unzipdir, md, vrs, settings, outputs, steps=500)
     assert np.max(np.abs(rows - reference)) <= 1e-12
