@@ -1,5 +1,6 @@
 /* The library of a quadcosim pythonfmu FMU: pythonfmu 0.7.0's library, plus the two FMI 2.0
- * derivative calls it answers with fmi2Error.
+ * derivative calls it answers with fmi2Error, and (Linux) the Python runtime loaded first in a
+ * host that has none (below, the Python runtime).
  *
  * pythonfmu's library, unchanged, lies beside this one as <modelIdentifier>_pythonfmu.so
  * (_pythonfmu.dll on Windows). Every fmi2 function is forwarded to it, but
@@ -205,13 +206,14 @@ static int present(const char *path)
                 python.record, FIX);
 }
 
-/* dl_iterate_phdr's callback: the first libpython mapped into the process, into `found`. */
+/* dl_iterate_phdr's callback: the first libpython mapped into the process, into `found`
+   (libpython3.so, the stable ABI's stub, is not one: it only links to one). */
 static int mapped_libpython(struct dl_phdr_info *info, size_t size, void *found)
 {
     const char *base = strrchr(info->dlpi_name, '/');
     (void)size;
     base = base != NULL ? base + 1 : info->dlpi_name;
-    if (strncmp(base, "libpython", 9) != 0 || strcmp(base, "libpython3.so") == 0) return 0; /* not the ABI stub */
+    if (strncmp(base, "libpython", 9) != 0 || strcmp(base, "libpython3.so") == 0) return 0;
     snprintf(found, 4096, "%s", info->dlpi_name);
     return 1;
 }
