@@ -110,7 +110,11 @@ def build_parser() -> Parser:
     )
     info = sub.add_parser("info", help="the variables of an FMU, with units")
     info.add_argument("fmu", metavar="FMU", help="an FMU file (FMI 2.0 or 3.0 co-simulation)")
-    sub.add_parser("env", help="the environment a non-Python FMI host needs for our FMUs, as export lines")
+    sub.add_parser(
+        "env",
+        help="the environment a non-Python FMI host needs for pythonfmu FMUs that do not load "
+        "their Python themselves (ours do, where they were built), as export lines",
+    )
     export_toml = sub.add_parser(
         "export-toml", help="write a system (default: the quadrotor's) as a TOML system file"
     )
