@@ -269,10 +269,11 @@ GONE = "/nonexistent/quadcosim-test"
         ("library", f"{GONE}/libpython3.11.so.1.0", f"is gone: {GONE}/libpython3.11.so.1.0: No such file"),
         ("path", f"{GONE}/site-packages", f"is gone: {GONE}/site-packages: No such file"),
         ("stdlib", f"{GONE}/lib/python3.11", f"is gone: {GONE}/lib/python3.11/os.py: No such file"),
+        ("home", f"{sys.base_prefix}:{GONE}", f"is gone: {GONE}: No such file"),
         ("version", "2.7", "has changed: "),
         (None, None, f"RigidBody/resources/{RECORD}: No such file"),
     ],
-    ids=["libpython gone", "site-packages gone", "stdlib gone", "another version", "no record"],
+    ids=["libpython gone", "site-packages gone", "stdlib gone", "home gone", "another version", "no record"],
 )
 def test_a_recorded_python_gone_or_changed_fails_at_instantiate_with_one_message(
     host, rigid_body, bare, tmp_path, key, value, named

@@ -206,6 +206,21 @@ static int present(const char *path)
                 python.record, FIX);
 }
 
+/* 1 when the folders of the recorded home (prefix[:exec_prefix]) exist: a PYTHONHOME that is not
+   there would make the interpreter exit the host at its start. */
+static int homes_present(void)
+{
+    char home[4200];
+    const char *part = python.value[HOME];
+    for (;;) {
+        size_t n = strcspn(part, ":");
+        snprintf(home, sizeof home, "%.*s", (int)n, part);
+        if (!present(home)) return 0;
+        if (part[n] == '\0') return 1;
+        part += n + 1;
+    }
+}
+
 /* dl_iterate_phdr's callback: the first libpython mapped into the process, into `found`
    (libpython3.so, the stable ABI's stub, is not one: it only links to one). */
 static int mapped_libpython(struct dl_phdr_info *info, size_t size, void *found)
@@ -235,7 +250,7 @@ static int load_python(const char *self)
     if (dlsym(RTLD_DEFAULT, "Py_IsInitialized") != NULL) return 1;
     if (!find_record(self) || !read_record()) return 0;
     snprintf(stdlib_landmark, sizeof stdlib_landmark, "%s/os.py", python.value[STDLIB]);
-    if (!present(python.value[LIBRARY]) || !present(stdlib_landmark)) return 0;
+    if (!present(python.value[LIBRARY]) || !present(stdlib_landmark) || !homes_present()) return 0;
     for (k = 0; k < python.n_paths; k++) {
         if (!present(python.paths[k])) return 0;
     }
