@@ -233,6 +233,7 @@ def test_the_slave_runs_on_the_recorded_python_whatever_the_hosts_variables(host
     assert rows[0, 1] == 1.0
 
 
+@shimmed
 def test_pythonfmus_own_library_without_the_environment_cannot_load(host, rigid_body, bare):
     """What the shim is for: pythonfmu's library, loaded directly, needs libpython in the process."""
     unzipdir, md, vrs = rigid_body
