@@ -1,5 +1,5 @@
 """The shim (quadcosim/fmus/shim/) in front of pythonfmu's library: what the FMU archive carries per platform
-(linux64 with gcc, win64 with a mingw-w64 unpacked from Debian's packages, neither without a C
+(linux64 with gcc, win64 with a mingw-w64 where one is already here, neither without a C
 compiler), that it forwards exactly pythonfmu's functions and compiles without a warning, its
 messages and logging, a missing pythonfmu library, and every call refused after an fmi2Fatal."""
 
@@ -24,7 +24,7 @@ from fmpy.validation import validate_fmu
 from quadcosim.components.parameters import load_parameters
 from quadcosim.fmus.build import FMUS, build_one, ensure_built, expected_guid
 from quadcosim.fmus.shim.build import INTERFACES, compile_shim, header
-from quadcosim.fmus.shim.toolchain import ToolchainError, compilers, fetch_mingw
+from quadcosim.fmus.shim.toolchain import MINGW_ON_PATH, compilers, mingw_compiler
 from tests.support.fmus_host import OK, Instance
 
 PYTHONFMU = Path(pythonfmu.__file__).parent / "resources" / "binaries"
@@ -77,13 +77,12 @@ def test_the_shim_compiles_without_a_warning(name, tmp_path):
 
 
 @pytest.fixture(scope="module")
-def mingw(request) -> str:
-    """A mingw-w64 gcc: Debian's packages unpacked into pytest's cache (nothing installed)."""
-    folder = Path(request.config.cache.mkdir("mingw-w64")) / "root"
-    try:
-        return fetch_mingw(folder)
-    except ToolchainError as error:
-        pytest.skip(f"no mingw-w64: {error}")
+def mingw() -> str:
+    """The mingw-w64 gcc that is already here ($QUADCOSIM_MINGW_CC, PATH or the cache): nothing is fetched."""
+    found = mingw_compiler()
+    if found is None:
+        pytest.skip(f"no {MINGW_ON_PATH}: apt-get install gcc-mingw-w64-x86-64, or set QUADCOSIM_MINGW_CC")
+    return found
 
 
 def pe_imports_and_exports(mingw: str, library: Path) -> tuple[set[str], set[str]]:
@@ -98,7 +97,7 @@ def pe_imports_and_exports(mingw: str, library: Path) -> tuple[set[str], set[str
 
 
 @shimmed
-def test_win64_gets_the_shim_cross_compiled_with_mingw(mingw, fmus, tmp_path, monkeypatch):
+def test_win64_gets_the_shim_cross_compiled_with_mingw(mingw, tmp_path, monkeypatch):
     """A DLL that needs nothing but Windows' own KERNEL32 and msvcrt, exporting pythonfmu's 34
     functions, beside pythonfmu's unchanged DLL; the same FMU's linux64 library still runs."""
     monkeypatch.setenv("QUADCOSIM_MINGW_CC", mingw)
@@ -113,9 +112,7 @@ def test_win64_gets_the_shim_cross_compiled_with_mingw(mingw, fmus, tmp_path, mo
     imports, exports = pe_imports_and_exports(mingw, dll)
     assert imports == {"KERNEL32.dll", "msvcrt.dll"}
     assert exports == exported(PYTHONFMU_LIBRARIES["linux64"])
-    assert (
-        read_model_description(fmu).guid == expected_guid(FMUS[0]) != read_model_description(fmus[name]).guid
-    )
+    assert read_model_description(fmu).guid == expected_guid(FMUS[0])
     assert validate_fmu(str(fmu)) == []
     instance = Instance(fmu)
     instance.initialize(w1_0=100.0)
@@ -124,6 +121,8 @@ def test_win64_gets_the_shim_cross_compiled_with_mingw(mingw, fmus, tmp_path, mo
     for model in NAMES:
         (tmp_path / "shim_model.h").write_text(header(model, INTERFACES[model].table(load_parameters())))
         assert compile_shim("win64", mingw, tmp_path, tmp_path / f"{model}.dll") == ""
+    monkeypatch.setenv("QUADCOSIM_MINGW_CC", "")  # the GUID of the same sources for linux64 alone
+    assert expected_guid(FMUS[0]) != read_model_description(fmu).guid
 
 
 # ----------------------------------------------------------------------------- without a compiler
