@@ -53,7 +53,7 @@ def modules() -> dict[str, Path]:
 def floor_of(module: str) -> str:
     """The orchestrator floor of a dotted module name of quadcosim.orchestrator."""
     parts = module.split(".")
-    return parts[2] if len(parts) > 3 and parts[2] in FLOORS else "base"
+    return parts[2] if len(parts) > 2 and parts[2] in FLOORS else "base"
 
 
 def layer_of(module: str) -> str:
@@ -92,29 +92,40 @@ def test_every_folder_of_the_layout_is_read():
     assert len(OURS) > 60
 
 
-@pytest.mark.parametrize("module", sorted(OURS))
-def test_imports_go_down_the_layers(module):
-    layer = layer_of(module)
+def layer_offences(module: str) -> list[str]:
+    """`file:line imports name: why` for each import of `module` that does not go down the layers."""
+    layer, found = layer_of(module), []
     for name, line in imports(module, OURS[module]):
         where = f"{OURS[module].relative_to(ROOT)}:{line} imports {name}"
-        assert name.split(".")[0] not in GENERIC, f"{where}: a generic top-level name"
+        if name.split(".")[0] in GENERIC:
+            found.append(f"{where}: a generic top-level name")
         if not name.startswith("quadcosim.") or layer_of(name) == layer:
             continue
         target = layer_of(name)
         if module == "quadcosim.__main__" and target == "cli":
             continue  # `python -m quadcosim` is the command line
-        assert target in BELOW[layer] | {"cache"}, f"{where}: {layer} may not import {target}"
+        if target not in BELOW[layer] | {"cache"}:
+            found.append(f"{where}: {layer} may not import {target}")
+    return found
 
 
-@pytest.mark.parametrize("module", sorted(name for name in OURS if layer_of(name) == "orchestrator"))
-def test_the_orchestrator_imports_go_down_its_floors(module):
-    floor = floor_of(module)
+def floor_offences(module: str) -> list[str]:
+    """The same for the orchestrator's floors, for a module of the orchestrator ([] for others)."""
+    if layer_of(module) != "orchestrator":
+        return []
+    floor, found = floor_of(module), []
     for name, line in imports(module, OURS[module]):
         if layer_of(name) != "orchestrator" or name == "quadcosim.orchestrator":
             continue
-        target = floor_of(name)
-        where = f"{OURS[module].relative_to(ROOT)}:{line} imports {name}"
-        assert FLOORS.index(target) <= FLOORS.index(floor), f"{where}: {floor} may not import {target}"
+        target, where = floor_of(name), f"{OURS[module].relative_to(ROOT)}:{line} imports {name}"
+        if FLOORS.index(target) > FLOORS.index(floor):
+            found.append(f"{where}: {floor} may not import {target}")
+    return found
+
+
+def test_every_import_of_every_module_goes_down_the_layers_and_the_floors():
+    offences = [offence for module in OURS for offence in layer_offences(module) + floor_offences(module)]
+    assert offences == [], "\n".join(offences)
 
 
 def test_the_result_imports_no_fmi_code():
