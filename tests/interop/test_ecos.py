@@ -30,14 +30,21 @@ from tests.interop.ecos_replay import libtbb
 REPLAY = Path(__file__).with_name("ecos_replay.py")
 TEST_EXTRA = "pip install -e '.[test]'"
 
-pytestmark = [
-    pytest.mark.skipif(
-        sys.platform != "linux" or platform.machine() != "x86_64",
-        reason="ecospy's wheel carries Ecos for linux x86_64 (and Windows) only",
-    ),
-    pytest.mark.skipif(importlib.util.find_spec("ecospy") is None, reason=f"no ecospy: {TEST_EXTRA}"),
-    pytest.mark.skipif(libtbb() is None, reason=f"no libtbb.so.12 for ecospy (the tbb wheel): {TEST_EXTRA}"),
-]
+
+def ecos_missing() -> str | None:
+    """Why Ecos cannot run here, or None."""
+    if sys.platform != "linux" or platform.machine() != "x86_64":
+        return "ecospy's wheel carries Ecos for linux x86_64 (and Windows) only"
+    if importlib.util.find_spec("ecospy") is None:
+        return f"no ecospy: {TEST_EXTRA}"
+    if libtbb() is None:
+        return f"no libtbb.so.12 for ecospy (the tbb wheel): {TEST_EXTRA}"
+    return None
+
+
+#: Skips a test of Ecos where it cannot run, saying why.
+needs_ecos = pytest.mark.skipif(ecos_missing() is not None, reason=str(ecos_missing()))
+pytestmark = needs_ecos
 
 
 def ecos(archive: Path, names, step: float, steps: int, parameter_set=None) -> dict:

@@ -7,7 +7,6 @@ Each limit is held by a test, so that the table is told when a peer moves on."""
 from __future__ import annotations
 
 import json
-import os
 import re
 import subprocess
 import sys
@@ -25,13 +24,14 @@ from quadcosim.orchestrator.systems.ssp import (
     write_ssp,
 )
 from quadcosim.orchestrator.systems.system import System, check_system
-from tests.interop.test_ecos import ecos, libtbb  # noqa: F401 - libtbb is a fixture
+from tests.interop.test_ecos import REPLAY, ecos, needs_ecos
 from tests.support import c_fmus3
 
 TYPES3 = c_fmus3.TYPES3_START
 
 
-def test_ecos_replays_the_quadrotor_of_fmi3_blocks_as_our_jacobi_master(libtbb, tmp_path):  # noqa: F811
+@needs_ecos
+def test_ecos_replays_the_quadrotor_of_fmi3_blocks_as_our_jacobi_master(tmp_path):
     fmus3 = ensure_built(fmi=3)
     archive = tmp_path / "fmi3.ssp"
     replace = [f"--replace={i}={fmus3[n]}" for i, n in (("controller", "Controller"), ("propulsion",
@@ -42,7 +42,7 @@ def test_ecos_replays_the_quadrotor_of_fmi3_blocks_as_our_jacobi_master(libtbb, 
     infos = check_system(read_ssp(archive)).infos
     names = [f"{name}.{v.name}" for name, info in infos.items() for v in info.outputs if v.type == "Float64"]
     assert len(names) == 28  # every Real output of the three
-    theirs = ecos(libtbb, archive, names, experiment.step, 10_000, PARAMETER_SET_NAME)
+    theirs = ecos(archive, names, experiment.step, 10_000, PARAMETER_SET_NAME)
     assert theirs["time"] == pytest.approx(10.0, abs=1e-9)
     worst = max(abs(theirs["values"][n] - ours[n][-1]) for n in names)
     assert worst < 1e-9, worst
@@ -50,8 +50,9 @@ def test_ecos_replays_the_quadrotor_of_fmi3_blocks_as_our_jacobi_master(libtbb, 
 
 ECOS_TYPES = """
 import json, sys
-from ecospy import EcosSimulation
-sim = EcosSimulation(ssp_path=sys.argv[1], step_size=0.125)
+sys.path.insert(0, sys.argv[3])
+from ecos_replay import load_ecospy
+sim = load_ecospy()(ssp_path=sys.argv[1], step_size=0.125)
 assert sim.init()
 sim.step(2)
 get = {"real": sim.get_real, "integer": sim.get_integer, "bool": sim.get_bool, "string": sim.get_string}
@@ -59,14 +60,14 @@ print(json.dumps({name: get[kind]("a::" + name) for name, kind in json.loads(sys
 """
 
 
-def test_ecos_reads_some_fmi3_types_right_and_not_others(libtbb, tmp_path):  # noqa: F811
+@needs_ecos
+def test_ecos_reads_some_fmi3_types_right_and_not_others(tmp_path):
     archive = write_ssp(check_system(System("t", {"a": c_fmus3.build_types3()}, [])), tmp_path / "t.ssp",
                         experiment=Experiment(1.0, 0.125))  # fmt: skip
     asked = {"f64_out": "real", "i32_out": "integer", "b_out": "bool", "f32_out": "real", "u8_out": "integer",
              "i64_out": "integer", "s_out": "string"}  # fmt: skip
-    env = {**os.environ, "LD_LIBRARY_PATH": str(libtbb)}
-    done = subprocess.run([sys.executable, "-c", ECOS_TYPES, str(archive), json.dumps(asked)], env=env,
-                          capture_output=True, text=True, timeout=300)  # fmt: skip
+    command = [sys.executable, "-c", ECOS_TYPES, str(archive), json.dumps(asked), str(REPLAY.parent)]
+    done = subprocess.run(command, capture_output=True, text=True, timeout=300)
     assert done.returncode == 0, done.stderr[-2000:]
     got = json.loads(done.stdout.splitlines()[-1])
     right = {
