@@ -14,6 +14,8 @@ import quadcosim
 from quadcosim.cli import main
 from tests.cli.test_cli import quadcosim as command
 
+pytestmark = pytest.mark.slow  # renders figures and animations
+
 
 @pytest.fixture(scope="module")
 def yawing(tmp_path_factory):

@@ -41,6 +41,7 @@ def test_scenarios_lists_every_scenario_of_the_interface_with_a_description(caps
     assert set(QUADROTOR.scenarios()) == set(NAMES)
 
 
+@pytest.mark.slow
 def test_run_writes_csv_json_png_and_prints_the_checks(tmp_path):
     done = quadcosim("run", "hover-recovery", "--out", str(tmp_path), "--stop", "1")
     assert done.returncode == 0, done.stdout  # the checks are written for 10 s: none is judged at 1 s
@@ -76,6 +77,7 @@ def test_a_progress_bar_is_shown_on_a_terminal(tmp_path, capsys, monkeypatch):
     assert "|" in capsys.readouterr().err
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     "args, message",
     [
@@ -133,6 +135,7 @@ def test_user_mistakes_exit_2_with_one_line_and_no_files(args, message, tmp_path
     assert list(tmp_path.iterdir()) == []  # no CSV, no JSON, no PNG
 
 
+@pytest.mark.slow
 def test_an_existing_file_as_out_is_one_line(tmp_path):
     taken = tmp_path / "results"
     taken.write_text("mine")
@@ -143,6 +146,7 @@ def test_an_existing_file_as_out_is_one_line(tmp_path):
     assert taken.read_text() == "mine"
 
 
+@pytest.mark.slow
 def test_a_failure_during_the_run_states_its_reason_once(tmp_path):
     brownout = tmp_path / "brownout.toml"
     brownout.write_text(
@@ -156,6 +160,7 @@ def test_a_failure_during_the_run_states_its_reason_once(tmp_path):
     assert failed.endswith("discarded: V_max = -1.0 refused: must be >= 0")
 
 
+@pytest.mark.slow
 def test_set_and_parameters_are_one_thing_trim_included(tmp_path):
     """`--set body.m=0.6` re-trims the hover for 0.6 kg, as `body.m = 0.6` in [parameters] does."""
     heavier = tmp_path / "heavier.toml"
@@ -176,6 +181,7 @@ def test_set_and_parameters_are_one_thing_trim_included(tmp_path):
     assert np.max(np.abs(a["body.z"])) < 1e-6
 
 
+@pytest.mark.slow
 def test_scenario_file_mistakes_name_the_file_and_line(tmp_path):
     bad = tmp_path / "bad.toml"
     bad.write_text('description = "x"\nstop_time = 1.0\nstep = 0.001\n[parameters]\n"body.z0" = \n')
@@ -242,6 +248,7 @@ def test_export_ssp_stores_set_values_which_then_apply(tmp_path):
     assert z[0] == 5.0 and np.all(np.abs(z - 5.0) < 1e-6)
 
 
+@pytest.mark.slow
 def test_replace_with_another_build_and_the_native_propulsion_gives_the_same_run(tmp_path):
     from quadcosim.fmus.build import build
     from quadcosim.fmus.native.build import build_native
@@ -265,6 +272,7 @@ def test_replace_with_another_build_and_the_native_propulsion_gives_the_same_run
         assert set(replaced) == ({"body", "controller"} if label == "rebuilt" else {"propulsion"})
 
 
+@pytest.mark.slow
 def test_build_writes_the_three_fmus(tmp_path, capsys):
     assert main(["build", "--out", str(tmp_path)]) == 0
     assert sorted(p.name for p in tmp_path.glob("*.fmu")) == [
@@ -276,6 +284,7 @@ def test_build_writes_the_three_fmus(tmp_path, capsys):
     assert (tmp_path / "n" / "PropulsionNative.fmu").is_file()
 
 
+@pytest.mark.slow
 def test_an_unwritable_output_place_is_a_user_mistake():
     for args, message in (
         (["run", "hover", "--out", "/proc/quadcosim"], "--out /proc/quadcosim: cannot create the folder"),

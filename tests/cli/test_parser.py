@@ -16,6 +16,7 @@ from tests.cli.test_cli import quadcosim
 ROOT = Path(__file__).resolve().parents[2]
 
 
+@pytest.mark.slow
 def test_version_and_bare_quadcosim():
     done = quadcosim("--version")
     assert done.returncode == 0 and done.stdout.strip() == f"quadcosim {version('quadcosim')}"

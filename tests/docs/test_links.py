@@ -145,6 +145,7 @@ def test_a_page_cites_only_what_the_repository_has(page, names):
     assert not found, f"{page}: " + "; ".join(found)
 
 
+@pytest.mark.slow
 def test_docstrings_comments_and_toml_files_cite_only_what_the_repository_has(names):
     found = [f"{p.relative_to(ROOT)}: {line}" for p in sources() for line in problems(p, names)]
     assert not found, "\n".join(found)

@@ -16,6 +16,8 @@ import pytest
 from tests.docs.test_python_api import shape
 from tests.support import c_fmus
 
+pytestmark = pytest.mark.slow  # runs the page's commands and cells
+
 PAGE = Path(__file__).resolve().parents[2] / "docs" / "own-fmus.md"
 _FENCE = re.compile(r"^```(\w*)\n(.*?)^```\n", re.MULTILINE | re.DOTALL)
 

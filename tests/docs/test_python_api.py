@@ -16,6 +16,8 @@ import sys
 from dataclasses import dataclass
 from pathlib import Path
 
+import pytest
+
 PAGE = Path(__file__).resolve().parents[2] / "docs" / "python-api.md"
 
 _FENCE = re.compile(r"^```(\w*)\n(.*?)^```\n", re.MULTILINE | re.DOTALL)
@@ -68,6 +70,7 @@ def shape(output: str) -> list[str]:
     return [" ".join(_NUMBER.sub("#", line).split()) for line in output.strip().splitlines()]
 
 
+@pytest.mark.slow
 def test_the_cells_run_and_print_what_the_page_shows(tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
     page_cells = cells(PAGE.read_text())
@@ -99,6 +102,7 @@ with quadcosim.Simulation() as sim:
 """
 
 
+@pytest.mark.slow
 def test_after_ctrl_c_a_simulation_steps_on():
     """The page's claim: Ctrl-C stops `advance` with Interrupted, and stepping may go on."""
     done = subprocess.run([sys.executable, "-c", _CTRL_C], capture_output=True, text=True, timeout=120)

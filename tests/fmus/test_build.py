@@ -33,6 +33,8 @@ def test_fmpy_validation_finds_no_problem(fmus, name):
     assert validate_fmu(str(fmus[name])) == []
 
 
+@pytest.mark.peers
+@pytest.mark.slow
 @pytest.mark.parametrize("name", NAMES)
 def test_fmutool_check_passes(fmus, name):
     fmutool = Path(sys.executable).with_name("fmutool")
@@ -170,6 +172,7 @@ def test_documentation_lists_every_variable_with_its_unit(fmus, descriptions, na
             assert f"<td>{v.unit}</td>" in page
 
 
+@pytest.mark.slow
 def test_build_writes_the_three_and_rebuilds_only_what_is_stale(tmp_path):
     paths = build(tmp_path)
     assert sorted(paths) == sorted(NAMES) and all(p.is_file() for p in paths.values())
@@ -188,6 +191,7 @@ def test_build_writes_the_three_and_rebuilds_only_what_is_stale(tmp_path):
     assert validate_fmu(str(paths["RigidBody"])) == []
 
 
+@pytest.mark.slow
 def test_a_forced_build_rewrites_with_the_same_guid(tmp_path):
     first = read_model_description(build(tmp_path)["Propulsion"]).guid
     second = read_model_description(build(tmp_path, force=True)["Propulsion"]).guid

@@ -181,6 +181,7 @@ print("survived")
 """
 
 
+@pytest.mark.slow
 def test_an_fmu_loads_again_after_the_extraction_that_first_loaded_it_is_gone(fmus, tmp_path):
     """In a fresh process, so that the first extraction is the one that loads the modules."""
     copies = []

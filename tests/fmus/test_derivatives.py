@@ -126,6 +126,7 @@ def test_propulsion_under_ramps_is_components_value_for_value(fmus, switching):
     fmu.free()
 
 
+@pytest.mark.slow
 def test_propulsion_and_its_native_twin_agree_under_ramps_bit_for_bit(fmus, tmp_path):
     """The same semantics in Python and in C: speeds, moved inputs and derivatives, the same doubles."""
     native_path = build_native(tmp_path)

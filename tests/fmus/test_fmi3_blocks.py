@@ -35,6 +35,8 @@ def fmus2():
     return ensure_built()
 
 
+@pytest.mark.peers
+@pytest.mark.slow
 @pytest.mark.parametrize("name", NAMES)
 def test_fmpy_validation_and_fmutool_check_pass(fmus3, name):
     assert validate_fmu(str(fmus3[name])) == []
@@ -74,6 +76,7 @@ def test_the_fmi3_description_says_what_the_fmi2_one_says(fmus2, fmus3, name):
     assert three.generationTool.startswith("quadcosim ") and "PythonFMU3 0.3.4" in three.generationTool
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("master", ["gauss-seidel", "jacobi", "adaptive"])
 def test_the_closed_loop_of_fmi3_blocks_equals_the_fmi2_one_bit_for_bit(fmus3, master):
     stop = 0.3 if master == "adaptive" else 1.0

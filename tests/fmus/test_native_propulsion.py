@@ -183,6 +183,8 @@ def test_fmu_validates(fmu):
     assert validate_fmu(str(fmu)) == []
 
 
+@pytest.mark.peers
+@pytest.mark.slow
 @pytest.mark.skipif(shutil.which("fmutool") is None, reason="fmutool not installed")
 def test_fmutool_check_passes(fmu):
     result = subprocess.run(["fmutool", "-input", str(fmu), "-check"], capture_output=True, text=True)
@@ -259,6 +261,7 @@ def test_description_declares_the_contract(description):
     assert description.defaultExperiment.stepSize is not None
 
 
+@pytest.mark.slow
 def test_guid_is_stable_and_follows_the_sources(fmu, description, tmp_path):
     again = build.build_native(tmp_path)
     assert fmpy.read_model_description(str(again)).guid == description.guid
@@ -270,6 +273,7 @@ def test_guid_is_stable_and_follows_the_sources(fmu, description, tmp_path):
     assert build.fmu_guid(c_source, changed) != description.guid
 
 
+@pytest.mark.slow
 def test_build_is_skipped_when_up_to_date_and_redone_when_stale(tmp_path):
     fmu = build.build_native(tmp_path)
     built = fmu.stat().st_mtime_ns
@@ -316,6 +320,7 @@ def test_matches_python_propulsion_step_by_step(native, switching):
     assert any(min(V) < 0 for V, _, _ in rows) and any(max(V) > PARAMS.V_max for V, _, _ in rows)
 
 
+@pytest.mark.slow
 def test_matches_the_pythonfmu_twin(native, description, tmp_path):
     from quadcosim.fmus.build import build as build_python_fmus
 
@@ -659,6 +664,7 @@ def test_memory_is_flat_over_10000_instances(unzipped, description):
 # ------------------------------------------------------------------------ a second FMI host
 
 
+@pytest.mark.peers
 def test_runs_in_libcosimpy_like_the_reference(fmu, vr):
     CosimExecution = pytest.importorskip("libcosimpy.CosimExecution").CosimExecution
     from libcosimpy.CosimObserver import CosimObserver
@@ -773,6 +779,7 @@ def test_without_rates_or_with_rates_of_zero_the_steps_are_todays_bit_for_bit(na
         assert plain.step(h, V, phase) == zero.step(h, V, phase) == reference
 
 
+@pytest.mark.slow
 def test_a_piecewise_linear_input_gives_the_exact_speeds(native):
     """A host that passes V and its slope at every step (as a master coupling with derivatives
     does) gets the exact solution of w' = -a w + K clamp(V(t)), by quadrature, clamp included; held

@@ -266,6 +266,8 @@ def uses_of_freed_memory(paths: list[str]) -> list[str]:
     return [report for report in reports if "free'd" in report]
 
 
+@pytest.mark.peers
+@pytest.mark.slow
 @shimmed
 @pytest.mark.skipif(shutil.which("valgrind") is None, reason="needs valgrind")
 def test_no_freed_memory_is_used_at_the_exit_of_a_process_that_ran_the_fmus(fmus):

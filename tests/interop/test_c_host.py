@@ -24,6 +24,8 @@ from quadcosim.fmus.shim.python import RECORD, find_libpython, package_dirs
 from quadcosim.fmus.shim.toolchain import compilers
 from quadcosim.interop.container import export_fmu
 
+pytestmark = pytest.mark.peers  # the C host
+
 HOST_SOURCE = Path(__file__).resolve().parents[2] / "quadcosim" / "interop" / "c_host" / "host.c"
 STEP = 0.001
 N_STEPS = 1000
@@ -359,6 +361,7 @@ def test_host_rejects_a_bad_command_line(host):
     assert done.returncode == 2 and "STEPS" in done.stderr
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("setup", ["none", "quadcosim env"])
 def test_host_runs_the_whole_quadrotor_as_one_container_fmu(host, printed_env, bare, params, tmp_path, setup):
     """`export-fmu`'s single FMU, hover recovery from 10 deg, in C and in fmpy: the same numbers, with

@@ -19,6 +19,8 @@ from quadcosim.orchestrator.systems.system import check_system
 from quadcosim.quadrotor.system import default_system
 from tests.support.runs import start_values
 
+pytestmark = pytest.mark.slow  # builds and runs the container FMU
+
 STEP = 0.001
 STOP = 5.0
 ATTITUDE = ("phi", "theta", "psi", "phi_dot", "theta_dot", "psi_dot")
@@ -204,6 +206,7 @@ def test_export_rejects_a_bad_step_or_path(tmp_path):
     assert done.returncode == 2 and done.stderr.count("\n") == 1 and "is a folder" in done.stderr
 
 
+@pytest.mark.peers
 def test_libcosim_runs_the_container_like_fmpy(container, container_result, hover_recovery_start):
     """A second host (libcosim, C++) imports the single FMU: the same state after 1 s."""
     from libcosimpy.CosimExecution import CosimExecution

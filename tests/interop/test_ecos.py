@@ -44,7 +44,7 @@ def ecos_missing() -> str | None:
 
 #: Skips a test of Ecos where it cannot run, saying why.
 needs_ecos = pytest.mark.skipif(ecos_missing() is not None, reason=str(ecos_missing()))
-pytestmark = needs_ecos
+pytestmark = [needs_ecos, pytest.mark.slow, pytest.mark.peers]
 
 
 def ecos(archive: Path, names, step: float, steps: int, parameter_set=None) -> dict:

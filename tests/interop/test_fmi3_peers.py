@@ -30,6 +30,8 @@ from tests.support import c_fmus3
 TYPES3 = c_fmus3.TYPES3_START
 
 
+@pytest.mark.slow
+@pytest.mark.peers
 @needs_ecos
 def test_ecos_replays_the_quadrotor_of_fmi3_blocks_as_our_jacobi_master(tmp_path):
     fmus3 = ensure_built(fmi=3)
@@ -60,6 +62,7 @@ print(json.dumps({name: get[kind]("a::" + name) for name, kind in json.loads(sys
 """
 
 
+@pytest.mark.peers
 @needs_ecos
 def test_ecos_reads_some_fmi3_types_right_and_not_others(tmp_path):
     archive = write_ssp(check_system(System("t", {"a": c_fmus3.build_types3()}, [])), tmp_path / "t.ssp",
@@ -97,6 +100,7 @@ print("added", flush=True)
 """
 
 
+@pytest.mark.peers
 @pytest.mark.parametrize("fmu", ["Types3", "Propulsion"])
 def test_libcosim_crashes_on_an_fmi3_fmu(tmp_path, fmu):
     pytest.importorskip("libcosimpy")
@@ -118,6 +122,7 @@ except Exception as error:
 """
 
 
+@pytest.mark.slow
 def test_fmpys_ssp_simulator_loads_an_fmi3_component_as_fmi2(tmp_path):
     """In a process of its own: fmpy leaves the components it loaded before the failure instantiated."""
     fmus3 = ensure_built(fmi=3)

@@ -69,6 +69,7 @@ def simulate_ssp(archive, tmp_path, column: str, **kwargs) -> dict:
     return json.loads(done.stdout.splitlines()[-1])
 
 
+@pytest.mark.slow
 def test_simulate_ssp_stops_at_the_first_step_of_our_system_on_phase_0(tmp_path):
     archive = tmp_path / "quadrotor.ssp"
     assert main(["export-ssp", str(archive)]) == 0

@@ -22,6 +22,8 @@ from libcosimpy.CosimLogging import CosimLogLevel, log_output_level  # noqa: E40
 from libcosimpy.CosimObserver import CosimObserver  # noqa: E402
 from libcosimpy.CosimSlave import CosimLocalSlave  # noqa: E402
 
+pytestmark = [pytest.mark.slow, pytest.mark.peers]  # libcosim
+
 STEP_NS = 1_000_000  # 1 ms
 STEPS = 10_000  # 10 s
 FMUS = {"controller": "Controller", "propulsion": "Propulsion", "body": "RigidBody"}

@@ -19,6 +19,8 @@ from libcosimpy.CosimExecution import CosimExecution  # noqa: E402
 from libcosimpy.CosimLogging import CosimLogLevel, log_output_level  # noqa: E402
 from libcosimpy.CosimObserver import CosimObserver  # noqa: E402
 
+pytestmark = [pytest.mark.slow, pytest.mark.peers]  # libcosim
+
 
 def replay(archive, stop: float) -> dict[str, float]:
     """`instance.variable` -> value at `stop` of every Real variable, libcosim on the archive."""

@@ -77,6 +77,7 @@ ERROR_PER_ROOT_TOLERANCE = 16.0
 TOLERANCES = (1e-2, 1e-3, 1e-4)
 
 
+@pytest.mark.slow
 def test_the_adaptive_masters_error_against_the_reference_follows_its_tolerance():
     """The hover recovery (feedback, the motors' models switching: steps get rejected) for 2 s."""
     scenario = load_scenario("hover-recovery")

@@ -71,6 +71,8 @@ def test_fmpy_validation_finds_no_problem(fmus, name):
     assert validate_fmu(str(fmus[name])) == []
 
 
+@pytest.mark.peers
+@pytest.mark.slow
 @pytest.mark.parametrize("name", BUILDERS)
 def test_fmutool_check_passes(fmus, name):
     fmutool = Path(sys.executable).with_name("fmutool")
@@ -111,6 +113,7 @@ def test_a_changed_table_is_another_build(fmus):
     assert fmpy.simulate_fmu(str(fmu))["time"][-1] == 0.25
 
 
+@pytest.mark.slow
 def test_processes_building_at_once_share_one_complete_fmu(tmp_path):
     env = {**os.environ, "QUADCOSIM_CACHE": str(tmp_path / "cache")}
     script = "from tests.support import c_fmus; print(c_fmus.build_motors())"

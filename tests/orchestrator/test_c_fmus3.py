@@ -147,6 +147,7 @@ def test_output_derivatives_are_refused_where_not_declared_or_asked_wrong(fmus):
     types.free()
 
 
+@pytest.mark.slow
 def test_a_changed_table_is_another_build(fmus):
     model = c_fmus3.TERMINATOR3
     t_end = dataclasses.replace(model.variables[5], start=0.25)

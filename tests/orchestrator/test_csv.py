@@ -67,6 +67,7 @@ def tables() -> dict[str, np.ndarray]:
     }
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", list(tables()))
 def test_the_c_writer_writes_what_savetxt_writes(name):
     assert shutil.which("cc") or shutil.which("gcc"), "no C compiler: the C writer cannot be tested"

@@ -53,6 +53,7 @@ def errors():
     }
 
 
+@pytest.mark.slow
 def test_gauss_seidel_with_derivatives_is_second_order(errors):
     e = errors["gauss-seidel"]["derivatives"]
     orders = [math.log2(a / b) for a, b in zip(e, e[1:])]
@@ -61,12 +62,14 @@ def test_gauss_seidel_with_derivatives_is_second_order(errors):
     assert max(math.log2(a / b) for a, b in zip(c, c[1:])) < 1.2  # the constant coupling: first order
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("master", ["gauss-seidel", "jacobi"])
 def test_at_a_step_of_1_ms_derivatives_are_more_accurate_than_constant_values(errors, master):
     constant, derivatives = errors[master]["constant"][1], errors[master]["derivatives"][1]
     assert derivatives < constant / 1.8, (constant, derivatives)
 
 
+@pytest.mark.slow
 def test_jacobi_with_derivatives_leaves_the_limit_cycle_of_2_ms(errors):
     """At 2 ms the constant Jacobi coupling ends in a limit cycle at the voltage clamps (an
     attitude error of 3e-2 rad); extrapolated ramps keep it on the reference."""
@@ -101,6 +104,7 @@ def test_an_fmu_without_derivatives_keeps_constant_inputs_at_its_ports_only():
     assert all(r.startswith("body.") and " -> controller." in r for r in ramps)
 
 
+@pytest.mark.slow
 def test_with_no_connection_both_ends_can_pass_derivatives_equal_constant_values_bit_for_bit():
     replace = {instance: path for instance, path in zip(("propulsion", "body", "controller"),
                (ensure_built(fmi=3)[n] for n in ("Propulsion", "RigidBody", "Controller")))}  # fmt: skip

@@ -166,6 +166,7 @@ def test_ctrl_c_at_a_progress_report(monkeypatch, calls):
     assert result.outcome.interrupted and 0.3 < result.time[-1] < 0.32
 
 
+@pytest.mark.slow
 def test_ctrl_c_reaches_a_kernel_that_steps_only_c_fmus(monkeypatch, calls):
     """No Python runs while the kernel steps a C FMU: it returns every 20 ms, and the signal
     handler then runs, with no progress reports, no full block of rows, no output point near."""
@@ -226,6 +227,7 @@ def test_strings_and_every_type_through_connections(monkeypatch, calls, tmp_path
     assert alone.complete
 
 
+@pytest.mark.slow
 def test_what_the_kernel_leaves_to_python(monkeypatch, calls):
     both(
         monkeypatch,

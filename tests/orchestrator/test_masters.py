@@ -55,6 +55,7 @@ def on_grid(result, grid):
     return {name: values[index] for name, values in result.columns.items()}
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("master", ["gauss-seidel", "jacobi"])
 def test_fixed_step_masters_converge_first_order_on_hover_recovery(master, checked):
     scenario = load_scenario("hover-recovery")
@@ -107,6 +108,7 @@ def test_a_digital_controller_at_250_hz_holds_its_outputs_between_samples(master
     assert 1e-5 < gap < {"gauss-seidel": 2e-2, "jacobi": 6e-2}[master]
 
 
+@pytest.mark.slow
 def test_adaptive_rejects_rolls_back_and_ends_within_its_tolerance(checked, tmp_path):
     path = tmp_path / "hard.toml"
     path.write_text(HARD)

@@ -122,6 +122,7 @@ def test_a_propulsion_with_only_the_contract_replaces_ours_in_a_trimmed_scenario
     )  # trim speed set
 
 
+@pytest.mark.slow
 def test_what_the_user_sets_explicitly_stays_strict_on_a_replaced_block(fmus, tmp_path):
     done = subprocess.run(
         [

@@ -128,6 +128,7 @@ def test_legends_sit_outside_the_data_and_angles_get_a_radian_axis():
     assert any(other.get_ylabel() == "angle [rad]" for other in ax.child_axes)
 
 
+@pytest.mark.slow
 def test_a_failed_runs_figure_says_why_and_where(tmp_path):
     from quadcosim.api import run
 

@@ -54,6 +54,7 @@ def test_the_last_point_is_kept_off_the_grid_and_after_a_failure(tmp_path):
     assert not failed.complete and list(np.round(failed.time, 12)) == [0.0, 0.1, 0.2, 0.25]
 
 
+@pytest.mark.slow
 def test_the_adaptive_master_lands_on_each_output_point():
     result = quadcosim.run("hover-recovery", stop=0.5, master="adaptive", output_interval=0.1)
     assert list(result.time) == [0.0, 0.1, 0.2, 0.30000000000000004, 0.4, 0.5]

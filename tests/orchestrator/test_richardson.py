@@ -26,6 +26,8 @@ from quadcosim.quadrotor import QUADROTOR
 from quadcosim.verification.verify import group_errors
 from tests.support.runs import true_errors
 
+pytestmark = pytest.mark.slow  # every scenario at two steps
+
 
 @pytest.fixture(scope="module")
 def checked():

@@ -97,6 +97,7 @@ def test_an_archive_of_fmi3_components_runs_as_its_system(types_system, tmp_path
     assert int(archive["b.u64_out"][2]) == (2**64 - 1) ^ 2 ^ 2 and list(archive["b.x_out"])[0] == "00ff0000"
 
 
+@pytest.mark.slow
 def test_the_quadrotor_of_fmi3_blocks_as_an_archive_equals_the_fmi2_run(tmp_path):
     fmus3 = ensure_built(fmi=3)
     system = default_system({"Controller": fmus3["Controller"], "Propulsion": fmus3["Propulsion"],

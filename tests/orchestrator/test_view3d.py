@@ -16,6 +16,8 @@ from quadcosim.orchestrator.errors import UserError
 from quadcosim.orchestrator.results.view3d import Drawing, Flight, animate, plot3d, rotations
 from quadcosim.quadrotor.shape import body_of
 
+pytestmark = pytest.mark.slow  # renders 3D views and animations
+
 TIME = np.linspace(0.0, 2.0, 201)
 BODY = body_of({})  # the quadrotor: arm length 0.232 m (Table 2)
 

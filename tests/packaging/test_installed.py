@@ -24,6 +24,8 @@ from tests.packaging.install import (
     wheel_name,
 )
 
+pytestmark = pytest.mark.slow  # builds a wheel and a venv
+
 FMUS = ("Propulsion", "RigidBody", "Controller")
 #: Package data (not Python) each installation needs, as checkout globs.
 PACKAGE_DATA = (

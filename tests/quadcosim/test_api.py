@@ -179,6 +179,7 @@ def test_simulation_values_are_checked_like_a_scenarios(recovery_start):
         sim.step()
 
 
+@pytest.mark.slow
 def test_an_adaptive_simulation_restores_its_step_size_too(recovery_start):
     with quadcosim.Simulation(master="adaptive", start_values=recovery_start) as sim:
         sim.advance(0.2)

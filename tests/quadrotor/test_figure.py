@@ -2,11 +2,14 @@
 
 import matplotlib
 import numpy as np
+import pytest
 from matplotlib.axes import Axes
 
 from quadcosim.orchestrator.results.outcome import Outcome
 from quadcosim.orchestrator.results.result import Result
 from quadcosim.quadrotor import QUADROTOR
+
+pytestmark = pytest.mark.slow  # draws the paper's figure
 
 
 def test_the_figure_has_the_papers_four_panels_with_units(tmp_path):

@@ -20,6 +20,7 @@ from quadcosim.quadrotor import QUADROTOR
 from tests.support.runs import start_values
 
 
+@pytest.mark.slow
 def test_quadcosim_check_is_green_end_to_end(tmp_path):
     done = subprocess.run(
         [sys.executable, "-m", "quadcosim", "check", "--no-plot", "--out", str(tmp_path)],
@@ -67,6 +68,7 @@ def test_a_body_parameter_of_the_scenario_moves_the_trim(tmp_path):
     assert np.max(np.abs(result.columns["body.z"])) < 1e-9  # the heavier body hovers at its own trim
 
 
+@pytest.mark.slow
 def test_a_check_fails_when_the_physics_is_off(tmp_path):
     done = subprocess.run(
         [

@@ -81,6 +81,7 @@ def test_gyro_torque_is_jr_omega_times_the_rates(spinning):
 LIMITS = {"attitude [rad]": 1e-3, "body rates [rad/s]": 0.05}
 
 
+@pytest.mark.slow
 def test_a_body_with_ix_not_iy_follows_the_reference():
     scenario = load_scenario("hover-recovery")
     parameters = {**scenario.parameters, "body.Ix": 6.228e-3, "body.Iy": 1.5 * 6.228e-3}

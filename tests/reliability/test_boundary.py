@@ -97,6 +97,7 @@ def refusal(fmu: Instance, name: str, bad, native: bool, running: bool) -> str |
     return None if named(fmu, name, bad) else f"no message names {name} = {bad!r}: {fmu.messages}"
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("model", [*faults.PYTHONFMU, "PropulsionNative"])
 def test_every_input_and_parameter_refuses_nan_inf_and_out_of_range(fmus, model):
     """One instance per variable, reset (fmi2Reset) after each value."""

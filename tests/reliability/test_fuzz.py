@@ -39,6 +39,8 @@ from quadcosim.quadrotor.system import SYSTEM_FILE, WIRING, default_system
 from tests.support import faults
 from tests.support.cache import fresh_cache
 
+pytestmark = pytest.mark.slow  # fuzzing
+
 EXAMPLES = 2_000 if os.environ.get("QUADCOSIM_FULL") == "1" else 300
 FUZZ = settings(
     max_examples=EXAMPLES,

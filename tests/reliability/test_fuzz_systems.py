@@ -30,6 +30,8 @@ from tests.reliability.test_fuzz import (
     toml_value,
 )
 
+pytestmark = pytest.mark.slow  # fuzzing
+
 INSTANCES = {"controller": "Controller", "propulsion": "Propulsion", "body": "RigidBody"}
 #: An output of each instance: it takes no start value.
 OUTPUT = {"controller": "V1", "propulsion": "w1", "body": "x"}

@@ -33,6 +33,8 @@ from tests.support import faults
 from tests.support.cache import fresh_cache
 from tests.support.small_fmus import build_lag
 
+pytestmark = pytest.mark.slow  # long runs, memory, Ctrl-C
+
 FULL = os.environ.get("QUADCOSIM_FULL") == "1"
 LONG_STEPS = 1_000_000 if FULL else 30_000
 ADAPTIVE_STEPS = 1_000_000 if FULL else 10_000  # three FMU steps and a state save each

@@ -18,6 +18,8 @@ from quadcosim.quadrotor import QUADROTOR
 from quadcosim.sweep.params import parse_param
 from quadcosim.sweep.runner import SweepOptions, run_sweep
 
+pytestmark = pytest.mark.slow  # Dask clusters
+
 distributed = pytest.importorskip("distributed")
 dask = pytest.importorskip("dask")
 

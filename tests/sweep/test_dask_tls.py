@@ -12,6 +12,8 @@ import pytest
 
 from quadcosim.cli import main
 
+pytestmark = pytest.mark.slow  # Dask clusters
+
 distributed = pytest.importorskip("distributed")
 dask = pytest.importorskip("dask")
 if shutil.which("openssl") is None:

@@ -23,6 +23,8 @@ from quadcosim.quadrotor.system import ATTITUDE
 from quadcosim.sweep.params import parse_param
 from quadcosim.sweep.runner import SweepOptions, run_sweep
 
+pytestmark = pytest.mark.slow  # sweeps on processes and Dask
+
 SCENARIO = """
 description = "released rolled by 0.1 rad at hover trim, short"
 stop_time = 0.6

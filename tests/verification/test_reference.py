@@ -50,6 +50,7 @@ def test_unknown_settings_are_named():
         configure({"wing.x": 1.0})
 
 
+@pytest.mark.slow
 def test_hover_recovery_settles_like_the_docs_say(params):
     d = math.radians(10)
     settings = {

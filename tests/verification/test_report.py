@@ -10,6 +10,8 @@ import pytest
 from quadcosim.verification.report import run_case, settling_section, trim_section
 from quadcosim.verification.verify import markdown_table
 
+pytestmark = pytest.mark.slow  # runs the report
+
 ROOT = Path(__file__).resolve().parents[2]
 REPORT = ROOT / "docs" / "reproduction.md"
 

@@ -15,6 +15,8 @@ import pytest
 from quadcosim.verification.report import settling
 from quadcosim.verification.verify import GROUPS, MASTERS, STEPS, reference_inputs, verify
 
+pytestmark = pytest.mark.slow  # convergence against the reference
+
 ATTITUDE = ("body.phi", "body.theta", "body.psi")
 
 
