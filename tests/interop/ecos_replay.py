@@ -23,7 +23,7 @@ def libtbb() -> Path | None:
     except importlib.metadata.PackageNotFoundError:
         return None
     found = [Path(file.locate()).resolve() for file in files if file.name == "libtbb.so.12"]
-    return found[0] if found else None
+    return next((path for path in found if path.is_file()), None)
 
 
 def load_ecospy():
