@@ -62,6 +62,7 @@ print(json.dumps({name: get[kind]("a::" + name) for name, kind in json.loads(sys
 """
 
 
+@pytest.mark.slow
 @pytest.mark.peers
 @needs_ecos
 def test_ecos_reads_some_fmi3_types_right_and_not_others(tmp_path):

@@ -396,6 +396,7 @@ def test_an_fmi3_source_feeds_ramps_into_fmi2_targets_and_its_own_inputs_are_hel
     assert without == [r for r in ramps if "propulsion" not in r]
 
 
+@pytest.mark.slow
 def test_jacobi_extrapolates_with_the_fmi3_derivatives_and_leaves_the_limit_cycle_of_2_ms(fmus):
     """At 2 ms the held rotor speeds put Jacobi in a limit cycle at the voltage clamps (3e-2 rad);
     the tangents of fmi3GetOutputDerivatives keep it near the reference."""
