@@ -6,6 +6,8 @@ and test_fmpy_ssp.py.
 
 from __future__ import annotations
 
+import dataclasses
+
 import pytest
 
 from quadcosim.cli import main
@@ -13,6 +15,7 @@ from quadcosim.orchestrator.runs.run import RunOptions, prepare
 from quadcosim.orchestrator.runs.scenario import load_scenario
 from quadcosim.orchestrator.systems.ssp import Experiment, read_experiment, read_ssp
 from quadcosim.quadrotor import QUADROTOR
+from tests.support import c_fmus
 
 
 def values(archive) -> dict[str, object]:
@@ -86,3 +89,18 @@ def test_mistakes_are_one_line(tmp_path, capsys, args, message):
     err = capsys.readouterr().err.splitlines()
     assert len(err) == 1 and message in err[0], err
     assert not (tmp_path / "x.ssp").exists()
+
+
+def test_a_system_of_fmus_with_different_experiments_gets_the_smallest_step_and_latest_stop(tmp_path):
+    """Each FMU's DefaultExperiment suggests a step it is accurate at: the system needs the smallest
+    of them (the largest would under-resolve the finer FMU), and it runs until the latest stop."""
+    def terminator(stop: float, step: float, folder: str):
+        model = dataclasses.replace(c_fmus.TERMINATOR, stop_time=stop, step_size=step)
+        return c_fmus.build(model, tmp_path / folder)
+
+    coarse, fine = terminator(1.0, 0.1, "a"), terminator(0.5, 0.01, "b")
+    system = tmp_path / "pair.toml"
+    system.write_text(f'[instances.coarse]\nfmu = "{coarse}"\n[instances.fine]\nfmu = "{fine}"\n')
+    archive = tmp_path / "pair.ssp"
+    assert main(["export-ssp", str(archive), "--system", str(system)]) == 0
+    assert read_experiment(archive) == Experiment(1.0, 0.01, 0.0)
