@@ -249,3 +249,15 @@ def test_ctrl_c_keeps_the_finished_runs_and_the_resume_runs_the_rest(scenario_fi
     assert 2 <= len(kept) < 24 and all(row["complete"] == "True" for row in kept)
     resumed = sweep(scenario_file, tmp_path, ["controller.Kp1=0.2:0.6:24"], workers=2, stop=1.0)
     assert (resumed.skipped, resumed.ran, resumed.failed) == (len(kept), 24 - len(kept), 0)
+
+
+def test_the_summary_counts_as_passed_only_the_runs_whose_checks_passed(tmp_path):
+    """Both runs complete; with Kp1 = 0.01 the roll is still 0.09 rad at 0.6 s (its final check
+    fails), with 0.4 it settles in 0.51 s, within the 0.55 s asked here: one passes."""
+    lenient = tmp_path / "roll.toml"
+    lenient.write_text(SCENARIO.replace("below = 0.5\n", "below = 0.55\n"))
+    summary = sweep(lenient, tmp_path, ["controller.Kp1=0.4,0.01"], workers=1)
+    rows = {row["controller.Kp1"]: row for row in summary.rows}
+    assert [rows[0.4]["complete"], rows[0.01]["complete"]] == [True, True]
+    assert [rows[0.4]["passed"], rows[0.01]["passed"]] == [True, False]
+    assert (summary.failed, summary.passed) == (0, 1)
