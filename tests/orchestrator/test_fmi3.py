@@ -238,6 +238,18 @@ def test_an_fmi3_fmu_that_ends_the_simulation_ends_the_run_complete_there(
     assert figures["complete"] is True and figures["end_time_s"] == pytest.approx(end)
 
 
+def test_an_fmi3_discard_without_terminate_simulation_fails_the_run_where_it_was(fmus, tmp_path, capsys):
+    """fmi3Discard alone (ending 4): the step to 0.4 s was not taken, so the run is incomplete at
+    0.3 s with the FMU's message; taken as success it would end complete at 1 s."""
+    status = main(["run", "--fmu", str(fmus["Terminator3"]), "--set", "Terminator3.ending=4",
+                   "--out", str(tmp_path), "--no-plot"])  # fmt: skip
+    assert status == 1
+    figures = json.loads((tmp_path / "Terminator3.json").read_text())["figures"]
+    assert figures["complete"] is False and figures["end_time_s"] == pytest.approx(0.3)
+    assert "fmi3Discard" in figures["error"] and "discarded the step from t = 0.3 s" in figures["error"]
+    assert load_csv(tmp_path / "Terminator3.csv")["time"][-1] == pytest.approx(0.3)
+
+
 def test_a_refused_fmi3_call_fails_the_run_with_fmi3_status_names(fmus, tmp_path):
     result = scenario(
         tmp_path, f'[instances.t]\nfmu = "{fmus["Types3"]}"\n',

@@ -99,7 +99,8 @@ TERMINATOR3 = model(
     (
         *map(as_fmi3, c_fmus.TERMINATOR.variables),
         Variable("ending", "Int32", "parameter", "how the step to t_end ends: 1 terminateSimulation, 2 "
-                 "fmi3Discard and terminateSimulation, 3 an early return", 1, minimum=1, maximum=3),
+                 "fmi3Discard and terminateSimulation, 3 an early return, 4 fmi3Discard alone", 1, minimum=1,
+                 maximum=4),
     ),
     stop_time=c_fmus.TERMINATOR.stop_time,
     step_size=c_fmus.TERMINATOR.step_size,

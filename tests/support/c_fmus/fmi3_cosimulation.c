@@ -460,6 +460,9 @@ fmi3Status fmi3DoStep(fmi3Instance instance, fmi3Float64 currentCommunicationPoi
     *earlyReturn = ending == RETURN_EARLY || (ending == TERMINATE && !same_time(reached, end));
     *lastSuccessfulTime = inst->now.values.time;
     if (*terminateSimulation) inst->now.mode = ENDED;
+    if (ending == DISCARD_STEP)
+        return say(inst, fmi3Discard, LOG_DISCARD, "%s: %s discarded the step from t = %.15g s to %.15g s",
+                   function, MODEL_NAME, t, end);
     if (ending != DISCARD) return fmi3OK;
     return say(inst, fmi3Discard, LOG_DISCARD, "%s: %s ended the simulation at t = %.15g s (step to %.15g s "
                "discarded)", function, MODEL_NAME, reached, end);

@@ -66,7 +66,7 @@ typedef struct {
 
 /* How a step ended: the model went on; it wants the simulation to end (terminateSimulation); it
    could not go on (fmi3Discard with terminateSimulation); it returned early without ending. */
-typedef enum { GO_ON, TERMINATE, DISCARD, RETURN_EARLY } Ending;
+typedef enum { GO_ON, TERMINATE, DISCARD, RETURN_EARLY, DISCARD_STEP } Ending;
 
 /* The model's part. The skeleton checks every value against the table before a model sees it. */
 

@@ -7,7 +7,8 @@
  *      no early return unless allowed);
  *   2  fmi3Discard with terminateSimulation: it stops at t_end (lastSuccessfulTime = t_end);
  *   3  it returns early at t_end without ending the simulation, allowed or not (an FMU that
- *      breaks FMI 3.0's rule, for the master's tests).
+ *      breaks FMI 3.0's rule, for the master's tests);
+ *   4  fmi3Discard without terminateSimulation: the step is not taken (it stays at its start).
  */
 #include "model3.h"
 
@@ -26,8 +27,8 @@ double model_step(Values *v, double h, fmi3Boolean early_return_allowed, Ending 
     double t_end = v->float64[AT_T_END], end = v->time + h, stop = end;
     int mode = v->int32[AT_ENDING];
     if (end >= t_end) {
-        stop = fmax(t_end, v->time);
-        *ending = mode == 2 ? DISCARD : (mode == 3 ? RETURN_EARLY : TERMINATE);
+        stop = mode == 4 ? v->time : fmax(t_end, v->time);
+        *ending = mode == 2 ? DISCARD : (mode == 3 ? RETURN_EARLY : (mode == 4 ? DISCARD_STEP : TERMINATE));
     }
     v->float64[AT_Y] += v->float64[AT_U] * (stop - v->time);
     return *ending == TERMINATE && !early_return_allowed ? end : stop;
