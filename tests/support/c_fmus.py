@@ -56,6 +56,7 @@ BASE_UNITS = {
     "s": {"s": 1},
     "V": {"kg": 1, "m": 2, "s": -3, "A": -1},
     "rad/s": {"rad": 1, "s": -1},
+    "m.s": {"m": 1, "s": 1},
 }
 BASE_TYPES = {"Real": "REALS", "Integer": "INTEGERS", "Enumeration": "INTEGERS", "Boolean": "BOOLEANS",
               "String": "STRINGS"}
@@ -101,7 +102,7 @@ class Variable:
 class Model:
     """A C FMU: its model identifier (also the C file's stem, lower case), variables, enumeration
     type (name, items), default experiment [s] and the highest order of output derivatives it
-    gives (FMI 3.0 only: the FMI 2.0 skeleton gives none)."""
+    gives (FMI 2.0: at most 1, and it then takes input ramps too, canInterpolateInputs)."""
 
     identifier: str
     description: str
@@ -136,6 +137,23 @@ TERMINATOR = Model(
     ),
     stop_time=1.0,
     step_size=0.1,
+)
+
+#: Ramp: y = a + b t, and z' = u from z(0) = 0, exact for an input ramp; y's derivative is b.
+RAMP_A, RAMP_B = 1.5, -0.75
+RAMP = Model(
+    "Ramp",
+    "A straight line y = a + b t, and the exact integral z of its input u (held, or a ramp)",
+    (
+        _real("y", "output", "a + b t", "m", initial_depends=("a", "b")),
+        _real("z", "output", "integral of u from 0", "m.s"),
+        _real("u", "input", "integrand of z", "m", 0.0),
+        _real("a", "parameter", "y at t = 0", "m", RAMP_A),
+        _real("b", "parameter", "slope of y", "m/s", RAMP_B),
+    ),
+    stop_time=1.0,
+    step_size=0.1,
+    derivative_order=1,
 )
 
 #: Types' enumeration and start values.
@@ -233,8 +251,9 @@ def model_description(model: Model, guid: str) -> str:
                       description=model.description, generationTool="quadcosim tests/support/c_fmus.py",
                       variableNamingConvention="flat", numberOfEventIndicators="0")
     ET.SubElement(root, "CoSimulation", modelIdentifier=model.identifier, needsExecutionTool="false",
-                  canHandleVariableCommunicationStepSize="true", canInterpolateInputs="false",
-                  maxOutputDerivativeOrder="0", canRunAsynchronuously="false",
+                  canHandleVariableCommunicationStepSize="true",
+                  canInterpolateInputs=str(model.derivative_order > 0).lower(),
+                  maxOutputDerivativeOrder=str(model.derivative_order), canRunAsynchronuously="false",
                   canBeInstantiatedOnlyOncePerProcess="false", canNotUseMemoryManagementFunctions="false",
                   canGetAndSetFMUstate="true", canSerializeFMUstate="false",
                   providesDirectionalDerivative="false")
@@ -287,7 +306,8 @@ def c_header(model: Model, guid: str) -> str:
     """variables.h: the model's variables for model.h (counts, value references, tables)."""
     references = value_references(model)
     lines = [f"/* variables.h of {model.identifier}: written by tests/support/c_fmus.py; do not edit. */",
-             f"#define MODEL_NAME {_c_string(model.identifier)}", f"#define MODEL_GUID {_c_string(guid)}"]
+             f"#define MODEL_NAME {_c_string(model.identifier)}", f"#define MODEL_GUID {_c_string(guid)}",
+             f"#define MAX_OUTPUT_DERIVATIVE_ORDER {model.derivative_order}"]
     if model.enumeration is not None:
         lines.append(f"#define N_{model.enumeration[0].upper()}_ITEMS {len(model.enumeration[1])}")
     for variable in model.variables:
@@ -398,6 +418,11 @@ def build_terminator(folder: Path | str | None = None) -> Path:
 def build_types(folder: Path | str | None = None) -> Path:
     """Types.fmu (see the module's docstring and c_fmus/types.c)."""
     return build(TYPES, folder)
+
+
+def build_ramp(folder: Path | str | None = None) -> Path:
+    """Ramp.fmu (c_fmus/ramp.c): input ramps and output derivatives."""
+    return build(RAMP, folder)
 
 
 def build_motors(folder: Path | str | None = None) -> Path:

@@ -8,7 +8,9 @@
  * fmi2GetRealStatus(fmi2LastSuccessfulTime) that time.
  * Errors and discards reach the logger whether logging is on or not (there is no debug output);
  * fmi2SetDebugLogging switches them by category.
- * FMU states: get, set and free; not serialization, derivatives or asynchronous steps.
+ * FMU states: get, set and free; not serialization or asynchronous steps. Input and output
+ * derivatives of order 1 where the model has them (MAX_OUTPUT_DERIVATIVE_ORDER 1; an input's rate
+ * holds until it is set again), else fmi2Error.
  */
 #include <stdarg.h>
 #include <stdio.h>
@@ -573,22 +575,62 @@ fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReferenc
     return unsupported(c, "fmi2GetDirectionalDerivative");
 }
 
+/* True when every order[k] is 1, the one order the models give. */
+static int first_order(Instance *inst, const char *function, const fmi2Integer order[], size_t nvr)
+{
+    size_t k;
+    if (MAX_OUTPUT_DERIVATIVE_ORDER == 0) {
+        REFUSE(inst, "%s: %s declares no derivatives", function, MODEL_NAME);
+        return 0;
+    }
+    if (nvr > 0 && order == NULL) {
+        REFUSE(inst, "%s: order is NULL", function);
+        return 0;
+    }
+    for (k = 0; k < nvr; k++) {
+        if (order[k] != 1) {
+            REFUSE(inst, "%s: order %d; only 1 is declared", function, (int)order[k]);
+            return 0;
+        }
+    }
+    return 1;
+}
+
 fmi2Status fmi2SetRealInputDerivatives(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
                                        const fmi2Integer order[], const fmi2Real value[])
 {
-    (void)vr;
-    (void)nvr;
-    (void)order;
-    (void)value;
-    return unsupported(c, "fmi2SetRealInputDerivatives");
+    const char *function = "fmi2SetRealInputDerivatives";
+    Instance *inst = instance(c, function, INITIALIZATION | STEP_COMPLETE);
+    size_t k;
+    if (inst == NULL) return fmi2Error;
+    if (!references(inst, function, vr, nvr, value, N_REALS, "Real") || !first_order(inst, function, order, nvr))
+        return fmi2Error;
+    for (k = 0; k < nvr; k++) {
+        if (REALS[vr[k]].kind != KIND_INPUT)
+            return REFUSE(inst, "%s: %s is not an input", function, REALS[vr[k]].name);
+        if (!isfinite(value[k]))
+            return REFUSE(inst, "%s: the rate of %s, %g, is not a finite number", function, REALS[vr[k]].name,
+                          value[k]);
+    }
+    for (k = 0; k < nvr; k++) inst->now.values.rate[vr[k]] = value[k];
+    return fmi2OK;
 }
 
 fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
                                         const fmi2Integer order[], fmi2Real value[])
 {
-    (void)vr;
-    (void)nvr;
-    (void)order;
-    (void)value;
-    return unsupported(c, "fmi2GetRealOutputDerivatives");
+    const char *function = "fmi2GetRealOutputDerivatives";
+    Instance *inst = instance(c, function, STEP_COMPLETE | STEP_FAILED | TERMINATED);
+    size_t k;
+    if (inst == NULL) return fmi2Error;
+    if (!references(inst, function, vr, nvr, value, N_REALS, "Real") || !first_order(inst, function, order, nvr))
+        return fmi2Error;
+    for (k = 0; k < nvr; k++) {
+        if (REALS[vr[k]].kind != KIND_OUTPUT)
+            return REFUSE(inst, "%s: %s is not an output", function, REALS[vr[k]].name);
+    }
+#if MAX_OUTPUT_DERIVATIVE_ORDER > 0
+    for (k = 0; k < nvr; k++) value[k] = model_output_derivative(&inst->now.values, vr[k]);
+#endif
+    return fmi2OK;
 }
