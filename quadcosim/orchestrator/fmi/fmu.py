@@ -170,6 +170,18 @@ def _experiment(experiment) -> tuple[float | None, float | None, float | None]:
     return tuple(None if v is None else float(v) for v in values)
 
 
+def refuse_invalid(path: Path) -> None:
+    """UserError naming the first problem fmpy's validation finds in the FMU's modelDescription.xml
+    (its XML schema, unique names and value references, defined units and types, start values its
+    types hold, one ModelStructure entry per output), and how many there are."""
+    try:
+        read_model_description(str(path), validate=True, validate_model_structure=True)
+    except Exception as error:  # fmpy's ValidationError, or what its reader raises on the way
+        lines = [line.removeprefix("- ") for line in str(error).splitlines()[1:]] or [str(error)]
+        more = f" (and {len(lines) - 1} more)" if len(lines) > 1 else ""
+        raise UserError(f"{path}: invalid modelDescription.xml: {' '.join(lines[0].split())}{more}") from None
+
+
 def read_fmu(path: str | Path) -> FmuInfo:
     """The description of an FMI 2.0 or 3.0 co-simulation FMU; UserError naming the file when unusable."""
     path = Path(path)
@@ -200,6 +212,7 @@ def read_fmu(path: str | Path) -> FmuInfo:
         raise UserError(f"{path}: no CoSimulation interface ({other} only) is not supported")
     if md.fmiVersion == "3.0":
         fmu3.refuse_unsupported(md, path)
+    refuse_invalid(path)
     folder = fmpy.platform if md.fmiVersion == "2.0" else fmpy.platform_tuple
     binary = f"binaries/{folder}/{md.coSimulation.modelIdentifier}{fmpy.sharedLibraryExtension}"
     if binary not in {member.filename for member in members}:
