@@ -73,6 +73,7 @@ BAD_FMUS = {  # name: (make it from a good FMU into a path, what the line says)
         lambda good, path: faults.model_description_only(path, faults.MODEL_EXCHANGE_ONLY),
         "model exchange only",
     ),
+    "undefined unit": (faults.undefined_unit, 'invalid modelDescription.xml: The unit "furlong" of variable'),
 }
 
 

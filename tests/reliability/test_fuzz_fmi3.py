@@ -5,8 +5,8 @@ of FMI 3.0's scalar types (Float32, Float64, the eight integers, Boolean, String
 Enumeration), each an input, output, parameter or local, with a start, bounds and a unit where
 the standard allows them, and its ModelStructure. It is good but for at most one planned fault
 that the standard forbids and that would make a run wrong or impossible: a value reference or name
-twice, a value outside its type, an undefined unit or type, an output left out of or unknown to
-the ModelStructure, a missing required attribute, an unknown element, a Clock (not supported).
+twice, a value outside its type, an undefined unit or type, an unknown value reference in the
+ModelStructure, a missing required attribute, an unknown element, a Clock (not supported).
 The document goes into a hollow FMU (tests/support/faults.py) and through `read_fmu` and
 `check_system`: a good one must pass, a faulty one must be refused in one line (`outcome`).
 """
@@ -43,7 +43,6 @@ FAULTS = (
     "start outside its type",
     "undefined unit",
     "undefined type",
-    "output not in the structure",
     "unknown structure reference",
     "no value reference",
     "no instantiation token",
@@ -189,17 +188,12 @@ def fmi3_documents(draw) -> tuple[str, bytes]:
                                                          "causality": "input", "variability": "discrete"}})
     elif fault == "version":
         version = draw(st.sampled_from(["3.1", "4.0", "2.5"]))
-    elif fault == "output not in the structure" and not outputs:
-        fault = "none"
     elif fault == "unknown element":
         variables.append({"tag": draw(st.sampled_from(["Float128", "Real", "Integer"])),
                           "attributes": {"name": "odd", "valueReference": str(count + 1),
                                          "causality": "local", "variability": "continuous"}})  # fmt: skip
     root = description(variables, dependencies, version)
-    if fault == "output not in the structure":
-        structure = root.find("ModelStructure")
-        structure.remove(structure.find("Output"))
-    elif fault == "unknown structure reference":
+    if fault == "unknown structure reference":
         ET.SubElement(root.find("ModelStructure"), "Output", valueReference="999")
     elif fault == "no instantiation token":
         del root.attrib["instantiationToken"]

@@ -3,7 +3,8 @@
 Every maker takes the path to write and returns it. FMUs that are otherwise valid (a copy of a
 built FMU with one thing wrong) show that the orchestrator refuses exactly that one thing:
   - `not_a_zip`, `truncated`, `corrupt_member`: broken archives;
-  - `without_model_description`, `model_description_only(FMI1 | FMI3 | MODEL_EXCHANGE_ONLY)`;
+  - `without_model_description`, `model_description_only(FMI1 | FMI3 | MODEL_EXCHANGE_ONLY)`,
+    `undefined_unit` (a description fmpy's validation refuses);
   - `with_member(..., escape)` for the archive escapes of `ESCAPES`: a `../` path, an absolute
     path, a symbolic link and a file written through it;
   - `ssp_with_ssd`: an SSP archive whose SystemStructure.ssd is replaced by the given text;
@@ -12,6 +13,7 @@ built FMU with one thing wrong) show that the orchestrator refuses exactly that 
 
 from __future__ import annotations
 
+import re
 import shutil
 import zipfile
 from pathlib import Path
@@ -112,6 +114,17 @@ def _copy_members(source: Path, target: zipfile.ZipFile, skip: set[str] = frozen
         for info in zf.infolist():
             if info.filename not in skip:
                 target.writestr(info, zf.read(info))
+
+
+def undefined_unit(source: Path, path: Path) -> Path:
+    """A real FMU whose first variable with a unit names one its UnitDefinitions lack (invalid)."""
+    with zipfile.ZipFile(source) as zf:
+        text = zf.read("modelDescription.xml").decode()
+    text = re.sub(r'unit="[^"]+"', 'unit="furlong"', text, count=1)
+    with zipfile.ZipFile(path, "w", zipfile.ZIP_DEFLATED) as zf:
+        _copy_members(source, zf, {"modelDescription.xml"})
+        zf.writestr("modelDescription.xml", text)
+    return path
 
 
 def without_model_description(source: Path, path: Path) -> Path:

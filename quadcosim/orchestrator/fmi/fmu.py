@@ -172,10 +172,12 @@ def _experiment(experiment) -> tuple[float | None, float | None, float | None]:
 
 def refuse_invalid(path: Path) -> None:
     """UserError naming the first problem fmpy's validation finds in the FMU's modelDescription.xml
-    (its XML schema, unique names and value references, defined units and types, start values its
-    types hold, one ModelStructure entry per output), and how many there are."""
+    (its XML schema, unique names, FMI 3.0's unique value references, defined units and types,
+    start values its types hold), and how many there are. The ModelStructure is not held to the
+    standard's letter: pythonfmu's own FMUs leave it out, and an output without dependencies is
+    taken to depend on every input."""
     try:
-        read_model_description(str(path), validate=True, validate_model_structure=True)
+        read_model_description(str(path), validate=True)
     except Exception as error:  # fmpy's ValidationError, or what its reader raises on the way
         lines = [line.removeprefix("- ") for line in str(error).splitlines()[1:]] or [str(error)]
         more = f" (and {len(lines) - 1} more)" if len(lines) > 1 else ""
