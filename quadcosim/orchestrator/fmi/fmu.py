@@ -214,11 +214,11 @@ def read_fmu(path: str | Path) -> FmuInfo:
         raise UserError(f"{path}: no CoSimulation interface ({other} only) is not supported")
     if md.fmiVersion == "3.0":
         fmu3.refuse_unsupported(md, path)
-    refuse_invalid(path)
     folder = fmpy.platform if md.fmiVersion == "2.0" else fmpy.platform_tuple
     binary = f"binaries/{folder}/{md.coSimulation.modelIdentifier}{fmpy.sharedLibraryExtension}"
     if binary not in {member.filename for member in members}:
         raise UserError(f"{path}: no binary for this platform ({binary})")
+    refuse_invalid(path)
     variables = {}
     for v in md.modelVariables:
         if v.alias is not None:  # an FMI 3.0 alias: another name of a variable, not read
