@@ -170,6 +170,20 @@ def _experiment(experiment) -> tuple[float | None, float | None, float | None]:
     return tuple(None if v is None else float(v) for v in values)
 
 
+def refuse_invalid(path: Path) -> None:
+    """UserError naming the first problem fmpy's validation finds in the FMU's modelDescription.xml
+    (its XML schema, unique names, FMI 3.0's unique value references, defined units and types,
+    start values its types hold), and how many there are. The ModelStructure is not held to the
+    standard's letter: pythonfmu's own FMUs leave it out, and an output without dependencies is
+    taken to depend on every input."""
+    try:
+        read_model_description(str(path), validate=True)
+    except Exception as error:  # fmpy's ValidationError, or what its reader raises on the way
+        lines = [line.removeprefix("- ") for line in str(error).splitlines()[1:]] or [str(error)]
+        more = f" (and {len(lines) - 1} more)" if len(lines) > 1 else ""
+        raise UserError(f"{path}: invalid modelDescription.xml: {' '.join(lines[0].split())}{more}") from None
+
+
 def read_fmu(path: str | Path) -> FmuInfo:
     """The description of an FMI 2.0 or 3.0 co-simulation FMU; UserError naming the file when unusable."""
     path = Path(path)
@@ -204,6 +218,7 @@ def read_fmu(path: str | Path) -> FmuInfo:
     binary = f"binaries/{folder}/{md.coSimulation.modelIdentifier}{fmpy.sharedLibraryExtension}"
     if binary not in {member.filename for member in members}:
         raise UserError(f"{path}: no binary for this platform ({binary})")
+    refuse_invalid(path)
     variables = {}
     for v in md.modelVariables:
         if v.alias is not None:  # an FMI 3.0 alias: another name of a variable, not read
