@@ -29,6 +29,7 @@ from quadcosim.orchestrator.systems.system import System, check_system
 from tests.reliability.test_fuzz import FUZZ, as_bytes, outcome
 from tests.support import c_fmus3, faults
 
+pytestmark = pytest.mark.slow  # fuzzing
 IDENTIFIER = "Fuzzed3"
 INTEGERS = {f"{'' if signed else 'U'}Int{bits}": (-(2 ** (bits - 1)), 2 ** (bits - 1) - 1) if signed
             else (0, 2**bits - 1) for bits in (8, 16, 32, 64) for signed in (True, False)}  # fmt: skip
