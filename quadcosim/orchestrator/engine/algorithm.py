@@ -45,6 +45,7 @@ import numpy as np
 
 from ..errors import RunError, UserError
 from ..systems.coupling import Node, interpolate
+from .plan import Call, Derivatives, Entry, Get, Hold, Pull, Rates, Set, Slopes, Step, Tangents
 from .snapshot import Snapshot
 
 MASTERS = ("gauss-seidel", "jacobi", "adaptive")
@@ -123,16 +124,14 @@ def whole_steps(start: float, stop: float, step: float) -> int:
 class FixedStep(Algorithm):
     """Gauss-Seidel or Jacobi with a fixed macro step and per-instance step multiples.
 
-    The work of each macro step is precomputed per phase n mod lcm(multiples): `ops[p]`, the
-    plan, is what phase p does in order, entries (kind, node, step multiple) of the kinds "pull"
-    (the node's input copies), "set" (its fmi2Set* calls), "step" (its fmi2DoStep over its multiple
-    of the step) and "get" (its fmi2Get* calls); with the derivative coupling also "hold" (the
-    copies of the connections that are no ramps), "tangents" and "slopes" (the ramps' rates; a
-    slope's secant over the step), "rates" (fmi2SetRealInputDerivatives) and "derivatives"
-    (fmi2GetRealOutputDerivatives). An entry with a multiple is called with the time and its span
-    of the step. The Python path runs it as bound methods (`plan`, no look-ups in the step loop),
-    the compiled kernel (kernel.py) as C operations; a new kind of call per node is a new kind in
-    both.
+    The work of each macro step is precomputed per phase n mod lcm(multiples): `plan[p]` is what
+    phase p does in order, typed entries (plan.py): `Pull` (the node's input copies), `Set` (its
+    fmi2Set* calls), `Step` (its fmi2DoStep over its multiple of the step) and `Get` (its fmi2Get*
+    calls); with the derivative coupling also `Hold` (the copies of the connections that are no
+    ramps), `Tangents` and `Slopes` (the ramps' rates; a slope's secant over the step), `Rates`
+    (fmi2SetRealInputDerivatives) and `Derivatives` (fmi2GetRealOutputDerivatives). A timed entry
+    is called with the time and its span of the step. The Python path runs it as bound methods
+    (`calls`, no look-ups in the step loop), the compiled kernel (kernel.py) as C operations.
     """
 
     def __init__(self, jacobi: bool = False, coupling: str = "constant"):
@@ -158,8 +157,8 @@ class FixedStep(Algorithm):
             every = {node.index for node, m in zip(nodes, self.multiples) if m == 1}
             self.interpolated = interpolate(nodes, every, self._stepped_before())
         self._first, self._rated = self._derivative_pass()
-        self.ops = [self._phase(p) for p in range(self.period)]
-        self.plan = [tuple(_bound(kind, node, m) for kind, node, m in phase) for phase in self.ops]
+        self.plan = [self._phase(p) for p in range(self.period)]
+        self.calls = [tuple(Call.of(entry) for entry in phase) for phase in self.plan]
 
     def _stepped_before(self) -> dict[int, frozenset[int]]:
         """Gauss-Seidel: per node, the nodes that step every macro step before it and are read at
@@ -173,26 +172,26 @@ class FixedStep(Algorithm):
                 before.add(node.index)
         return found
 
-    def _derivative_pass(self) -> tuple[list, set[int]]:
+    def _derivative_pass(self) -> tuple[list[Entry], set[int]]:
         """The entries of the derivative pass that begins every macro step (none without ramps),
         and the nodes that set their rates in it."""
         joined = [n for n in self.nodes if n.ramps or n.differentiates]
         entries, fresh, rated = [], set(), set()
         for node in [n for n in joined if not n.feedthrough] + [n for n in joined if n.feedthrough]:
             if self.jacobi or not node.feedthrough:
-                entries += [("pull", node, 0), ("set", node, 0)]
+                entries += [Pull(node), Set(node)]
             if node.ramps and node.differentiates and {p.source for p in node.ramps} <= fresh:
-                entries += [("tangents", node, 0), ("rates", node, 0)]
+                entries += [Tangents(node), Rates(node)]
                 rated.add(node.index)
             if node.differentiates:
-                entries.append(("derivatives", node, 0))
+                entries.append(Derivatives(node))
                 fresh.add(node.index)
         return entries, rated
 
-    def _phase(self, p: int) -> tuple:
-        """The entries (kind, node, multiple) of macro steps n = p mod period, in order."""
+    def _phase(self, p: int) -> tuple[Entry, ...]:
+        """The entries of macro steps n = p mod period, in order."""
         pulls, steps, gets, after = list(self._first), [], [], []
-        joined = {node.index for kind, node, _ in self._first}
+        joined = {entry.node.index for entry in self._first}
         changed: set[int] = set()  # Gauss-Seidel: nodes whose outputs are already those of t_k+1
         for k, node in enumerate(self.nodes):
             m = self.multiples[k]
@@ -200,38 +199,35 @@ class FixedStep(Algorithm):
                 continue
             read_now = not node.feedthrough and m == 1
             # a ramp's rate from a derivative later in the pass, or a secant: set before the step
-            rates = (
-                [("slopes", node, 1), ("rates", node, 0)]
-                if node.ramps and (node.index not in self._rated or node.stepped)
-                else []
-            )
+            late = node.ramps and (node.index not in self._rated or node.stepped)
+            rates = [Slopes(node), Rates(node)] if late else []
             if self.jacobi:  # every input from the outputs read at t_k: all set before anyone steps
                 if node.index not in joined:
-                    pulls += [("pull", node, 0), ("set", node, 0)]
+                    pulls += [Pull(node), Set(node)]
                 pulls += rates
-                steps.append(("step", node, m))
+                steps.append(Step(node, m))
                 if m == 1:
-                    gets.append(("get", node, 0))
+                    gets.append(Get(node))
             else:
                 if node.index in joined:  # inputs set in the pass; a ramp keeps its value of t_k
-                    if node.sources & changed and any(node.held):
-                        steps += [("hold", node, 0), ("set", node, 0)]
+                    if node.sources & changed and node.held:
+                        steps += [Hold(node), Set(node)]
                 # feedthrough instances got their inputs in `communicate`; again only if a source moved on
                 elif not node.feedthrough or node.sources & changed:
-                    steps += [("pull", node, 0), ("set", node, 0)]
+                    steps += [Pull(node), Set(node)]
                 steps += rates
-                steps.append(("step", node, m))
+                steps.append(Step(node, m))
                 if read_now:
-                    steps.append(("get", node, 0))
+                    steps.append(Get(node))
                     changed.add(node.index)
         q = (p + 1) % self.period
         for k, node in enumerate(self.nodes):  # a slower instance's outputs change at its own next point
             own = not node.feedthrough or self.jacobi
             if own and self.multiples[k] > 1 and q % self.multiples[k] == 0:
-                after.append(("get", node, 0))
+                after.append(Get(node))
         for k, node in enumerate(self.nodes):
             if node.feedthrough and not self.jacobi and q % self.multiples[k] == 0:
-                after += [("pull", node, 0), ("set", node, 0), ("get", node, 0)]
+                after += [Pull(node), Set(node), Get(node)]
         return tuple(pulls + steps + gets + after)
 
     def communicate(self) -> None:
@@ -247,34 +243,15 @@ class FixedStep(Algorithm):
     def do_step(self, t: float, limit: float) -> float:
         n, h = self.n, self.step
         left = self.n_steps - n
-        for call, m in self.plan[n % self.period]:
+        for call in self.calls[n % self.period]:
+            m = call.multiple
             if m:
-                call(t, h * m if m <= left else h * left)
+                call.fn(t, h * m if m <= left else h * left)  # its span, cut at the last step
             else:
-                call()
+                call.fn()
         self.n = n + 1
         self.steps += 1
         return self.start + self.n * h
-
-
-#: Each kind of entry: its method, of the node or of its slave.
-_METHODS = {
-    "pull": ("node", "pull"),
-    "set": ("slave", "set_inputs"),
-    "step": ("slave", "do_step"),
-    "get": ("slave", "get_outputs"),
-    "hold": ("node", "hold"),
-    "tangents": ("node", "tangents"),
-    "slopes": ("node", "slopes"),
-    "rates": ("slave", "set_rates"),
-    "derivatives": ("slave", "get_derivatives"),
-}
-
-
-def _bound(kind: str, node: Node, m: int) -> tuple:
-    """(the bound method, the step multiple or 0) of one entry of the plan."""
-    owner, method = _METHODS[kind]
-    return getattr(node if owner == "node" else node.slave, method), m
 
 
 class Adaptive(Algorithm):
@@ -309,11 +286,11 @@ class Adaptive(Algorithm):
         self.h = step
         self.max_step = self.max_step or 100.0 * step
         self.snapshot = Snapshot(nodes)
-        links = [(src, i) for node in nodes for _, _, src, i, *_ in node.copies + node.conversions]
+        links = [m for node in nodes for m in node.links.copies + node.links.conversions]
         self.watch = []  # (view of a Real output buffer, indices of its connected outputs)
         for node in nodes:
             real = node.slave.output_batch("Real")
-            used = sorted({i for src, i in links if real is not None and src is real.values})
+            used = sorted({m.i for m in links if real is not None and m.source is real.values})
             if used:
                 self.watch.append((np.ctypeslib.as_array(real.values), np.array(used)))
 

@@ -6,14 +6,14 @@ compiler, or when the compilation fails, it is None and every run takes the Pyth
 environment variable QUADCOSIM_KERNEL chooses: `off` (the Python path always), `on` (the kernel
 must build: an error otherwise), unset or `auto` (the kernel when it builds).
 
-`Kernel.bind` takes a FixedStep algorithm whose plan (quadcosim/orchestrator/engine/algorithm.py)
-holds only what kernel.c knows: the FMI 2.0 calls of the instances' call specs
-(`Instance.call_specs`, quadcosim/orchestrator/fmi/instance.py) exchanging Reals, Integers,
-Booleans and Strings, unit conversions of Reals. Anything else (an FMI 3.0 instance's calls, its
-derivatives among them, the adaptive master, a plan entry of a kind it does not know) gives None,
-and the run takes the Python path. Strings read are copied at once into buffers the kernel keeps
-per String output buffer, freed with it; when the recorder keeps Strings the kernel returns at
-every point, where the recorder copies them.
+`Kernel.bind` lowers the plan of a FixedStep algorithm (engine/plan.py) once into kernel.c's
+operations (`Op`), when it holds only what kernel.c knows: the FMI 2.0 calls of the instances'
+call specs (`Instance.call_specs`, fmi/instance.py) exchanging Reals, Integers, Booleans and
+Strings, unit conversions of Reals. Anything else (an FMI 3.0 instance's calls, its derivatives
+among them, the adaptive master, a kind of entry it does not know) gives None, and the run takes
+the Python path. Strings read are copied at once into buffers the kernel keeps per String output
+buffer, freed with it; when the recorder keeps Strings the kernel returns at every point, where
+the recorder copies them.
 Both paths make the same FMI calls with the same arguments in the same order, so their results
 are the same bit for bit (tests/orchestrator/test_kernel.py runs both).
 
@@ -33,12 +33,15 @@ import hashlib
 import math
 import os
 import weakref
+from dataclasses import dataclass
 from pathlib import Path
 
 from ..compiled import build_library
 from ..errors import UserError
 from ..fmi.instance import CallSpec
+from ..systems.coupling import Moves
 from .observer import Recorder
+from .plan import Derivatives, Entry, Get, Move, Rates, Set, Step
 
 SOURCE = Path(__file__).resolve().parent / "kernel.c"
 ENVIRONMENT_VARIABLE = "QUADCOSIM_KERNEL"
@@ -166,7 +169,7 @@ class Kernel:
     @classmethod
     def bind(cls, algorithm, observers, sigint) -> Kernel | None:
         """The kernel for this execution, or None: no kernel, or a plan it cannot run."""
-        plan = getattr(algorithm, "ops", None)
+        plan = getattr(algorithm, "plan", None)
         if plan is None:
             return None
         slaves = [node.slave for node in algorithm.nodes]
@@ -179,14 +182,16 @@ class Kernel:
         index = {id(s): k for k, s in enumerate(slaves)}
         try:
             phases = [
-                [op for kind, node, m in phase for op in _ops(dll, kind, node, m, index[id(node.slave)])]
+                [op for entry in phase for op in _lower(dll, entry, index[id(entry.node.slave)])]
                 for phase in plan
             ]
         except _Unsupported:
             return None
         return cls(dll.qc_advance, algorithm, slaves, recorders[0] if recorders else None, sigint, phases)
 
-    def __init__(self, advance, algorithm, slaves, recorder: Recorder | None, sigint, phases: list[list]):
+    def __init__(
+        self, advance, algorithm, slaves, recorder: Recorder | None, sigint, phases: list[list[Lowered]]
+    ):
         self._advance = advance
         self.algorithm, self.slaves, self.recorder = algorithm, slaves, recorder
         # Strings recorded: back to Python at every point, where the recorder copies them
@@ -195,11 +200,11 @@ class Kernel:
         starts = [0]
         for phase in phases:
             starts.append(starts[-1] + len(phase))
-        self._ops = (Op * max(1, len(ops)))(*(op for op, _ in ops))
+        self._ops = (Op * max(1, len(ops)))(*(lowered.op for lowered in ops))
         self._phases = (ctypes.c_int64 * len(starts))(*starts)
         self._time_ns = (ctypes.c_int64 * len(slaves))()
         self._slave_time = (ctypes.c_double * len(slaves))()
-        self._functions = [(slaves[op.slave], function) for op, function in ops]  # what a failure names
+        self._functions = [(slaves[o.op.slave], o.function) for o in ops]  # what a failure names
         run = self.run = Run()
         run.ops, run.phases, run.period = self._ops, self._phases, algorithm.period
         run.start, run.step = algorithm.start, algorithm.step
@@ -274,37 +279,38 @@ def _free_texts(dll, key: int) -> None:
     dll.qc_texts_free(_TEXTS.pop(key))
 
 
-def _ops(dll, kind: str, node, m: int, slave: int) -> list[tuple[Op, str]]:
-    """The kernel's operations of one entry of the plan, (kind, node, step multiple), each with the
-    FMI function it calls."""
-    s = node.slave
-    if kind in ("pull", "hold", "tangents"):
-        copies, conversions = {
-            "pull": (node.copies, node.conversions),
-            "hold": node.held,
-            "tangents": node.rate_links,
-        }[kind]
-        return _moves(slave, copies, conversions)
-    if kind == "slopes":
-        copies, conversions, secants = node.slope_links
-        found = _moves(slave, copies, conversions)
-        for rates, k, dst, j, src, i, factor, offset in secants:
-            op, _ = _copy(OP_SECANT, slave, rates, k, src, i, factor, offset)
-            op.multiple, op.base, op.base_index = m, _address(dst), j
-            found.append((op, "secant"))
-        return found
-    if kind not in ("rates", "derivatives", "step", "set", "get"):
+@dataclass(frozen=True)
+class Lowered:
+    """One of the kernel's operations, with the FMI function it calls (what a failure names)."""
+
+    op: Op
+    function: str
+
+
+#: The call specs (`Instance.call_specs`) of each kind of entry that makes FMI calls.
+_SPECS = {Set: "set", Get: "get", Step: "step", Rates: "rates", Derivatives: "derivatives"}
+
+
+def _lower(dll, entry: Entry, slave: int) -> list[Lowered]:
+    """The kernel's operations of one entry of the plan (its node's slave the `slave`-th), each with
+    the FMI function it calls; _Unsupported for an entry kernel.c cannot run."""
+    if isinstance(entry, Move):
+        return _moves(slave, entry.moves, entry.multiple)
+    kind = _SPECS.get(type(entry))
+    if kind is None:
         raise _Unsupported
-    specs = s.call_specs(kind)
+    specs = entry.node.slave.call_specs(kind)
     if specs is None or any(spec.fmi != 2 for spec in specs):  # kernel.c makes FMI 2.0 calls only
         raise _Unsupported
     if kind in ("rates", "derivatives"):
         code = OP_RATES if kind == "rates" else OP_DERIVATIVES
-        return [(_call(code, slave, spec, orders=_address(spec.orders)), spec.name) for spec in specs]
+        return [Lowered(_call(code, slave, spec, orders=_address(spec.orders)), spec.name) for spec in specs]
     if kind == "step":
         step = specs[0]
-        op = Op(kind=OP_STEP, slave=slave, multiple=m, fn=step.function, component=step.component)
-        return [(op, step.name)]
+        op = Op(
+            kind=OP_STEP, slave=slave, multiple=entry.multiple, fn=step.function, component=step.component
+        )
+        return [Lowered(op, step.name)]
     found = []
     for spec in specs:
         op = _call(OP_SET if kind == "set" else OP_GET, slave, spec)
@@ -312,7 +318,7 @@ def _ops(dll, kind: str, node, m: int, slave: int) -> list[tuple[Op, str]]:
             op.kind, op.texts = OP_GET_TEXT, ctypes.pointer(_texts(dll, spec.buffer))
         elif spec.buffer._type_ not in _COPY:
             raise _Unsupported
-        found.append((op, spec.name))
+        found.append(Lowered(op, spec.name))
     return found
 
 
@@ -330,28 +336,42 @@ def _call(code: int, slave: int, spec: CallSpec, **more) -> Op:
     )
 
 
-def _moves(slave: int, copies: tuple, conversions: tuple) -> list[tuple[Op, str]]:
-    """The operations of value copies (target, j, source, i) and conversions (..., factor, offset)."""
-    found = [_copy(_copy_kind(dst, src), slave, dst, j, src, i) for dst, j, src, i in copies]
-    for dst, j, src, i, factor, offset in conversions:
-        if dst._type_ is not ctypes.c_double or src._type_ is not ctypes.c_double:
+def _moves(slave: int, moves: Moves, multiple: int) -> list[Lowered]:
+    """The operations of values moved: copies, conversions of Reals, secants (over `multiple` steps)."""
+    found = [Lowered(_move(_copy_kind(c.target, c.source), slave, c), "copy") for c in moves.copies]
+    for c in moves.conversions:
+        if c.target._type_ is not ctypes.c_double or c.source._type_ is not ctypes.c_double:
             raise _Unsupported
-        found.append(_copy(OP_CONVERT, slave, dst, j, src, i, factor, offset))
+        found.append(Lowered(_move(OP_CONVERT, slave, c, factor=c.factor, offset=c.offset), "copy"))
+    for c in moves.secants:
+        op = Op(
+            kind=OP_SECANT,
+            slave=slave,
+            multiple=multiple,
+            values=_address(c.rates),
+            target_index=c.k,
+            source=_address(c.source),
+            source_index=c.i,
+            factor=c.factor,
+            offset=c.offset,
+            base=_address(c.target),
+            base_index=c.j,
+        )
+        found.append(Lowered(op, "secant"))
     return found
 
 
-def _copy(code: int, slave: int, dst, j: int, src, i: int, factor=1.0, offset=0.0) -> tuple[Op, str]:
-    op = Op(
+def _move(code: int, slave: int, move, **more) -> Op:
+    """The operation of a copy or a conversion `move`: target[j] from source[i]."""
+    return Op(
         kind=code,
         slave=slave,
-        values=_address(dst),
-        source=_address(src),
-        target_index=j,
-        source_index=i,
-        factor=factor,
-        offset=offset,
+        values=_address(move.target),
+        source=_address(move.source),
+        target_index=move.j,
+        source_index=move.i,
+        **more,
     )
-    return op, "copy"
 
 
 class _Unsupported(Exception):

@@ -1,7 +1,8 @@
 """The checked system bound to live slaves: who feeds whom, in which order, through which buffers.
 
-Each `Node` is one slave with its incoming links resolved to (target buffer, index, source
-buffer, index[, factor, offset]) tuples, so moving values is a loop over prebuilt tuples.
+Each `Node` is one slave with its incoming links resolved to moves between buffers (`Copy`,
+`Conversion`, `Secant`: target buffer and index, source buffer and index, factor and offset), so
+moving values is a loop over prebuilt records.
 
 With the derivative coupling (`interpolate`) a connection is passed as a ramp, a value and its
 rate, where both ends can: the source FMU declares maxOutputDerivativeOrder >= 1 (FMI 2.0 or
@@ -24,12 +25,85 @@ propulsion, body. A cycle of such connections is an algebraic loop, which this m
 
 from __future__ import annotations
 
+from ctypes import Array
 from dataclasses import dataclass
 
 from ..errors import UserError
 from ..fmi.fmu import Variable
 from ..fmi.instance import Instance
 from .system import CheckedSystem
+
+
+@dataclass(frozen=True, slots=True)
+class Copy:
+    """target[j] = source[i]: a value passed as it is (ctypes arrays of one type)."""
+
+    target: Array
+    j: int
+    source: Array
+    i: int
+
+
+@dataclass(frozen=True, slots=True)
+class Conversion:
+    """target[j] = factor * source[i] + offset: a unit conversion or linear transformation of Reals."""
+
+    target: Array
+    j: int
+    source: Array
+    i: int
+    factor: float
+    offset: float
+
+
+@dataclass(frozen=True, slots=True)
+class Secant:
+    """rates[k] = (factor * source[i] + offset - target[j]) / span: a ramp's rate over the step, from
+    the value its input has (target[j]) to the one its source's new output gives."""
+
+    rates: Array
+    k: int
+    target: Array
+    j: int
+    source: Array
+    i: int
+    factor: float
+    offset: float
+
+
+@dataclass(frozen=True, slots=True)
+class Moves:
+    """Values moved between the master's buffers, in this order: the copies, the conversions, the
+    secants (only the plan's slopes have secants)."""
+
+    copies: tuple[Copy, ...] = ()
+    conversions: tuple[Conversion, ...] = ()
+    secants: tuple[Secant, ...] = ()
+
+    @classmethod
+    def of(cls, moves: list[Copy | Conversion], secants: tuple[Secant, ...] = ()) -> Moves:
+        """`moves` split into copies and conversions, each in the order given, and `secants`."""
+        return cls(
+            tuple(m for m in moves if isinstance(m, Copy)),
+            tuple(m for m in moves if isinstance(m, Conversion)),
+            secants,
+        )
+
+    def __bool__(self) -> bool:
+        return bool(self.copies or self.conversions or self.secants)
+
+    def move(self) -> None:
+        """The copies and conversions (no secants)."""
+        for c in self.copies:
+            c.target[c.j] = c.source[c.i]
+        for c in self.conversions:
+            c.target[c.j] = c.factor * c.source[c.i] + c.offset
+
+    def move_over(self, t: float, h: float) -> None:
+        """`move`, then the secants over the step of h [s] from t [s]."""
+        self.move()
+        for s in self.secants:
+            s.rates[s.k] = (s.factor * s.source[s.i] + s.offset - s.target[s.j]) / h
 
 
 @dataclass(frozen=True, eq=False)
@@ -41,25 +115,25 @@ class Port:
     source: int  # the source node's index
     output: Variable  # the source's variable
     input: Variable  # the target's variable
-    dst: object  # the target's input buffer
+    dst: Array  # the target's input buffer
     j: int
-    src: object  # the source's output buffer
+    src: Array  # the source's output buffer
     i: int
     factor: float = 1.0
     offset: float = 0.0
     converts: bool = False
 
     @property
-    def link(self) -> tuple:
-        """The tuple `pull` loops over."""
+    def move(self) -> Copy | Conversion:
+        """The value moved from the source's output to the target's input."""
         if self.converts:
-            return (self.dst, self.j, self.src, self.i, self.factor, self.offset)
-        return (self.dst, self.j, self.src, self.i)
+            return Conversion(**_ends(self))
+        return Copy(target=self.dst, j=self.j, source=self.src, i=self.i)
 
 
-def _split(ports) -> tuple[tuple, tuple]:
-    """(copies, conversions) of ports."""
-    return tuple(p.link for p in ports if not p.converts), tuple(p.link for p in ports if p.converts)
+def _ends(port: Port) -> dict:
+    """The fields of a conversion (or a secant) of `port`'s value, by name."""
+    return dict(target=port.dst, j=port.j, source=port.src, i=port.i, factor=port.factor, offset=port.offset)
 
 
 @dataclass
@@ -70,43 +144,18 @@ class Node:
     slave: Instance
     feedthrough: bool  # some output depends directly on some input
     sources: frozenset[int]  # indices of the nodes that feed this one
-    copies: tuple = ()  # (target values, j, source values, i)
-    conversions: tuple = ()  # (target values, j, source values, i, factor, offset)
+    links: Moves = Moves()  # every connection into the node, from its source's output to its input
     ports: tuple[Port, ...] = ()  # every connection into the node
     ramps: tuple[Port, ...] = ()  # those passed as ramps (`interpolate`)
-    held: tuple = ((), ())  # the others, as (copies, conversions)
-    rate_links: tuple = ((), ())  # tangents of every ramp: (copies, conversions) of derivatives
-    slope_links: tuple = ((), (), ())  # tangents of ramps from sources not stepped yet, and secants
+    held: Moves = Moves()  # the others (the ramps' values stay those of the step's start)
+    tangents: Moves = Moves()  # each ramp's rate from its source's output derivative [unit/s]
+    slopes: Moves = Moves()  # tangents of ramps from sources not stepped yet, and secants of the others
     stepped: frozenset[int] = frozenset()  # sources whose ramps are secants (`interpolate`)
     differentiates: bool = False  # some output feeds a ramp: the node gives its derivatives
 
     def pull(self) -> None:
         """Copy the sources' current outputs into this slave's input buffers."""
-        _move(self.copies, self.conversions)
-
-    def hold(self) -> None:
-        """`pull` of the connections that are no ramps (the ramps' values stay those of the step's start)."""
-        _move(*self.held)
-
-    def tangents(self) -> None:
-        """Each ramp's rate from its source's output derivative [unit/s]."""
-        _move(*self.rate_links)
-
-    def slopes(self, t: float, h: float) -> None:
-        """Each ramp's rate over the step of h [s] from t: the secant from the value it has to the
-        source's new one where the source stepped already (Gauss-Seidel), else the tangent."""
-        copies, conversions, secants = self.slope_links
-        _move(copies, conversions)
-        for rates, k, dst, j, src, i, factor, offset in secants:
-            rates[k] = (factor * src[i] + offset - dst[j]) / h
-
-
-def _move(copies: tuple, conversions: tuple) -> None:
-    """target[j] = source[i] for each copy, factor * source[i] + offset for each conversion."""
-    for dst, j, src, i in copies:
-        dst[j] = src[i]
-    for dst, j, src, i, factor, offset in conversions:
-        dst[j] = factor * src[i] + offset
+        self.links.move()
 
 
 def stepping_order(names: list[str], edges: set[tuple[str, str]]) -> list[str]:
@@ -180,17 +229,16 @@ def couple(checked: CheckedSystem, slaves: dict[str, Instance]) -> tuple[list[No
                     link.converts,
                 )
             )
-        copies, conversions = _split(ports)
+        links = Moves.of([p.move for p in ports])
         nodes.append(
             Node(
                 index[name],
                 target,
                 infos[name].has_feedthrough,
                 frozenset(p.source for p in ports),
-                copies,
-                conversions,
+                links,
                 tuple(ports),
-                held=(copies, conversions),
+                held=links,
             )
         )
     return nodes, order
@@ -232,29 +280,26 @@ def interpolate(nodes: list[Node], every_step: set[int], stepped: dict[int, froz
     for node in nodes:
         mine = ramps[node.index]
         node.ramps = tuple(mine)
-        node.held = _split([p for p in node.ports if all(p is not q for q in mine)])
+        node.held = Moves.of([p.move for p in node.ports if all(p is not q for q in mine)])
         node.stepped = stepped.get(node.index, frozenset()) & {p.source for p in mine}
-        tangents = [_rate(node, by_index[p.source], p) for p in mine]
-        node.rate_links = _split_rates(tangents)
-        later = [r for r, p in zip(tangents, mine) if p.source not in node.stepped]
+        tangents = [_tangent(node, by_index[p.source], p) for p in mine]
+        node.tangents = Moves.of(tangents)
         secants = tuple(
-            (rates, k, p.dst, p.j, p.src, p.i, p.factor, p.offset)
-            for (rates, k, *_), p in zip(tangents, mine)
+            Secant(rates=r.target, k=r.j, **_ends(p))
+            for r, p in zip(tangents, mine)
             if p.source in node.stepped
         )
-        node.slope_links = (*_split_rates(later), secants)
+        later = [r for r, p in zip(tangents, mine) if p.source not in node.stepped]
+        node.slopes = Moves.of(later, secants)
     return [p.connection for node in nodes for p in node.ramps]
 
 
-def _rate(target: Node, source: Node, port: Port) -> tuple:
-    """(the rate's buffer, index, the source's derivatives, index, factor, converts) of a ramp."""
-    rates, derivatives = target.slave.rates, source.slave.derivatives
-    k, i = rates.names.index(port.input.name), derivatives.names.index(port.output.name)
-    return rates.values, k, derivatives.values, i, port.factor, port.converts
-
-
-def _split_rates(tangents: list[tuple]) -> tuple[tuple, tuple]:
-    """(copies, conversions) of tangents; a conversion scales a derivative by its factor only."""
-    copies = tuple((r, k, d, i) for r, k, d, i, _, converts in tangents if not converts)
-    conversions = tuple((r, k, d, i, factor, 0.0) for r, k, d, i, factor, converts in tangents if converts)
-    return copies, conversions
+def _tangent(target: Node, source: Node, port: Port) -> Copy | Conversion:
+    """A ramp's rate from its source's output derivative; a conversion scales a derivative by its
+    factor only."""
+    rates, derivatives = target.slave.rates.values, source.slave.derivatives.values
+    k = target.slave.rates.names.index(port.input.name)
+    i = source.slave.derivatives.names.index(port.output.name)
+    if port.converts:
+        return Conversion(target=rates, j=k, source=derivatives, i=i, factor=port.factor, offset=0.0)
+    return Copy(target=rates, j=k, source=derivatives, i=i)
