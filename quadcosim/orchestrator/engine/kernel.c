@@ -13,10 +13,14 @@
    The derivative coupling adds fmi2SetRealInputDerivatives and fmi2GetRealOutputDerivatives
    (OP_RATES, OP_DERIVATIVES, order 1) and the secant of a ramp (OP_SECANT); a tangent is a copy or
    a conversion of a derivative. A new kind of call per node is a new operation kind here and in
-   kernel.py. Built with -ffp-contract=off: `factor * x + offset` is rounded twice, as in Python. */
+   kernel.py. Built with -ffp-contract=off: `factor * x + offset` is rounded twice, as in Python.
+   `qc_layout` gives the size, offset and kind of every field of the structs kernel.py fills, which
+   it checks against its ctypes mirrors before it uses the kernel. */
 
+#include <stdarg.h>
 #include <stddef.h>
 #include <stdint.h>
+#include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 #include <time.h>
@@ -31,66 +35,115 @@ enum {
     OP_RATES, OP_DERIVATIVES, OP_SECANT
 };
 
+/* The structs kernel.py mirrors with ctypes, each a list of fields X(s, type, name), s the struct's
+   name (for qc_layout, below): the struct is declared from its list and so is its layout, which
+   kernel.py checks against its mirrors when it loads the kernel, so that no field is added, moved
+   or retyped on one side alone. */
+#define DECLARE(s, type, name) type name;
+
 /* The copies of one String output batch: text[i] holds size[i] bytes (malloc'd, grown as needed). */
-typedef struct {
-    char **text;
-    size_t *size;
-    int64_t n;
-} qc_texts;
+#define QC_TEXTS(X, s) \
+    X(s, char **, text) \
+    X(s, size_t *, size) \
+    X(s, int64_t, n)
+typedef struct { QC_TEXTS(DECLARE, _) } qc_texts;
 
-typedef struct {
-    int32_t kind;
-    int32_t slave;    /* index into time_ns and slave_time */
-    int64_t multiple; /* OP_STEP, OP_SECANT: the instance's step multiple */
-    void *fn;         /* the FMU's C function (OP_SET, OP_GET, OP_STEP, OP_RATES, OP_DERIVATIVES) */
-    void *component;
-    void *vr;        /* value references (OP_SET, OP_GET, OP_RATES, OP_DERIVATIVES) */
-    size_t count;    /* values in the call */
-    void *values;    /* the call's values; the target buffer of a copy */
-    void *source;    /* a copy's source buffer */
-    int64_t target_index, source_index;
-    double factor, offset; /* OP_CONVERT: target = factor * source + offset */
-    qc_texts *texts;       /* OP_GET_TEXT: where the Strings are copied to */
-    const int *orders;     /* OP_RATES, OP_DERIVATIVES: the order of each value (1) */
-    const void *base;      /* OP_SECANT: target = (factor * source + offset - base[base_index]) / span */
-    int64_t base_index;
-} qc_op;
+#define QC_OP(X, s)                                                                                    \
+    X(s, int32_t, kind)                                                                                \
+    X(s, int32_t, slave)          /* index into time_ns and slave_time */                              \
+    X(s, int64_t, multiple)       /* OP_STEP, OP_SECANT: the instance's step multiple */               \
+    X(s, void *, fn)              /* the FMU's C function (OP_SET, OP_GET, OP_STEP, OP_RATES, ...) */  \
+    X(s, void *, component)                                                                            \
+    X(s, void *, vr)              /* value references (OP_SET, OP_GET, OP_RATES, OP_DERIVATIVES) */    \
+    X(s, size_t, count)           /* values in the call */                                             \
+    X(s, void *, values)          /* the call's values; the target buffer of a copy */                 \
+    X(s, void *, source)          /* a copy's source buffer */                                         \
+    X(s, int64_t, target_index)                                                                        \
+    X(s, int64_t, source_index)                                                                        \
+    X(s, double, factor)          /* OP_CONVERT: target = factor * source + offset */                  \
+    X(s, double, offset)                                                                               \
+    X(s, qc_texts *, texts)       /* OP_GET_TEXT: where the Strings are copied to */                   \
+    X(s, const int *, orders)     /* OP_RATES, OP_DERIVATIVES: the order of each value (1) */          \
+    X(s, const void *, base)      /* OP_SECANT: (factor * source + offset - base[base_index]) / span */ \
+    X(s, int64_t, base_index)
+typedef struct { QC_OP(DECLARE, _) } qc_op;
 
-typedef struct {
-    const void *source; /* an output buffer's first recorded value */
-    int64_t offset;     /* its place in the row [bytes] */
-    int64_t size;       /* [bytes] */
-} qc_part;
+#define QC_PART(X, s)                                                                                  \
+    X(s, const void *, source) /* an output buffer's first recorded value */                           \
+    X(s, int64_t, offset)      /* its place in the row [bytes] */                                      \
+    X(s, int64_t, size)        /* [bytes] */
+typedef struct { QC_PART(DECLARE, _) } qc_part;
 
+#define QC_RUN(X, s)                                                                                   \
+    /* the plan */                                                                                     \
+    X(s, const qc_op *, ops)                                                                           \
+    X(s, const int64_t *, phases) /* phase p runs ops[phases[p]] .. ops[phases[p + 1] - 1] */          \
+    X(s, int64_t, period)                                                                              \
+    X(s, double, start)                                                                                \
+    X(s, double, step)                                                                                 \
+    X(s, int64_t, n_steps) /* steps of the whole run; -1: no stop time */                              \
+    /* the recorder: rows of row_size bytes, the time first, then the parts */                         \
+    X(s, char *, block)                                                                                \
+    X(s, int64_t, row_size)                                                                            \
+    X(s, int64_t, rows) /* capacity */                                                                 \
+    X(s, int64_t, row)  /* the slot to write */                                                        \
+    X(s, const qc_part *, parts)                                                                       \
+    X(s, int64_t, n_parts)                                                                             \
+    X(s, int32_t, record)      /* write a row at each point that is no event point */                  \
+    X(s, int32_t, commit_each) /* every row is kept (else only the slot is written: an output grid) */ \
+    /* limits of one call */                                                                           \
+    X(s, double, stop_at)                                                                              \
+    X(s, double, event_at)                                                                             \
+    X(s, double, end)                                                                                  \
+    X(s, int64_t, max_ns)                                                                              \
+    X(s, const volatile int *, sigint)                                                                 \
+    /* in and out */                                                                                   \
+    X(s, int64_t, n)              /* macro steps done */                                               \
+    X(s, double, time)            /* the last communication point reached [s] */                       \
+    X(s, int64_t *, time_ns)      /* per slave: time inside its calls, added to */                     \
+    X(s, double *, slave_time)    /* per slave: its communication point [s] */                         \
+    /* out */                                                                                          \
+    X(s, int64_t, done)           /* steps made by this call */                                        \
+    X(s, int32_t, written)        /* the slot holds the last point's row, not yet kept */              \
+    X(s, int64_t, failed_op)      /* -1, or the operation that failed */                               \
+    X(s, int32_t, status)         /* its status */
+typedef struct { QC_RUN(DECLARE, _) } qc_run;
+
+/* The text qc_layout writes: out holds capacity bytes, used counts what was asked to be written. */
 typedef struct {
-    /* the plan */
-    const qc_op *ops;
-    const int64_t *phases; /* phase p runs ops[phases[p]] .. ops[phases[p + 1] - 1] */
-    int64_t period;
-    double start, step;
-    int64_t n_steps; /* steps of the whole run; -1: no stop time */
-    /* the recorder: rows of row_size bytes, the time first, then the parts */
-    char *block;
-    int64_t row_size, rows, row; /* rows: capacity; row: the slot to write */
-    const qc_part *parts;
-    int64_t n_parts;
-    int32_t record;      /* write a row at each point that is no event point */
-    int32_t commit_each; /* every row is kept (else only the slot is written: an output grid) */
-    /* limits of one call */
-    double stop_at, event_at, end;
-    int64_t max_ns;
-    const volatile int *sigint;
-    /* in and out */
-    int64_t n;   /* macro steps done */
-    double time; /* the last communication point reached [s] */
-    int64_t *time_ns; /* per slave: time inside its calls, added to */
-    double *slave_time; /* per slave: its communication point [s] */
-    /* out */
-    int64_t done;       /* steps made by this call */
-    int32_t written;    /* the slot holds the last point's row, not yet kept */
-    int64_t failed_op;  /* -1, or the operation that failed */
-    int32_t status;     /* its status */
-} qc_run;
+    char *out;
+    size_t capacity, used;
+} layout_text;
+
+/* printf's text appended, cut where capacity ends (and NUL-terminated there). */
+static void put(layout_text *w, const char *format, ...) {
+    const size_t room = w->used < w->capacity ? w->capacity - w->used : 0;
+    va_list args;
+    va_start(args, format);
+    w->used += (size_t)vsnprintf(room ? w->out + w->used : NULL, room, format, args);
+    va_end(args);
+}
+
+/* What a field holds: f a floating-point number, i a signed integer, u an unsigned one, p a pointer. */
+#define KIND(e) _Generic((e), double: 'f', int32_t: 'i', int64_t: 'i', size_t: 'u', default: 'p')
+#define FIELD(s, type, name) \
+    put(&w, #s "." #name " %zu %zu %c\n", offsetof(s, name), sizeof(((s *)0)->name), KIND(((s *)0)->name));
+#define STRUCT(s, FIELDS) \
+    put(&w, #s " %zu\n", sizeof(s)); \
+    FIELDS(FIELD, s)
+
+/* The layout of the structs above as text, for kernel.py to check its ctypes mirrors against: a
+   line "struct size" per struct, then "struct.field offset size kind" per field (sizes and
+   offsets in bytes, kind one of KIND's letters). Written into out (capacity bytes, cut and
+   NUL-terminated when it is short); returns the length of the whole text. */
+size_t qc_layout(char *out, size_t capacity) {
+    layout_text w = {out, capacity, 0};
+    STRUCT(qc_texts, QC_TEXTS)
+    STRUCT(qc_op, QC_OP)
+    STRUCT(qc_part, QC_PART)
+    STRUCT(qc_run, QC_RUN)
+    return w.used;
+}
 
 static int64_t now_ns(void) {
     struct timespec ts;

@@ -6,6 +6,11 @@ compiler, or when the compilation fails, it is None and every run takes the Pyth
 environment variable QUADCOSIM_KERNEL chooses: `off` (the Python path always), `on` (the kernel
 must build: an error otherwise), unset or `auto` (the kernel when it builds).
 
+Before it is used, the kernel's struct layout (`qc_layout`: the size, offset and kind of every
+field of kernel.c's structs) is checked against the ctypes mirrors here (`MIRRORS`, layout.py): a
+mismatch is refused as a kernel that does not build is (None; with QUADCOSIM_KERNEL=on a
+UserError), in one line naming the struct and the field.
+
 `Kernel.bind` lowers the plan of a FixedStep algorithm (engine/plan.py) once into kernel.c's
 operations (`Op`), when it holds only what kernel.c knows: the FMI 2.0 calls of the instances'
 call specs (`Instance.call_specs`, fmi/instance.py) exchanging Reals, Integers, Booleans and
@@ -40,6 +45,7 @@ from ..compiled import build_library
 from ..errors import UserError
 from ..fmi.instance import CallSpec
 from ..systems.coupling import Moves
+from .layout import LayoutMismatch, check_layout, read_layout
 from .observer import Recorder
 from .plan import Derivatives, Entry, Get, Move, Rates, Set, Step
 
@@ -127,14 +133,18 @@ class Run(ctypes.Structure):
     ]
 
 
-_LOADED: dict[str, object] = {}  # the source's hash -> the loaded library (or the reason it is not)
+#: kernel.c's structs -> their ctypes mirrors, checked against the kernel's layout when it loads.
+MIRRORS = {"qc_texts": Texts, "qc_op": Op, "qc_part": Part, "qc_run": Run}
+
+_LOADED: dict[str, object] = {}  # the source's hash -> the loaded library (or why it cannot be used)
 #: The String copies of each String output buffer the kernel reads, by the buffer's id (freed with it).
 _TEXTS: dict[int, Texts] = {}
 
 
 def library():
-    """The kernel's library (ctypes.PyDLL), compiled and loaded on first use; None when it cannot be had or
-    QUADCOSIM_KERNEL=off. With QUADCOSIM_KERNEL=on, a kernel that does not build is a UserError."""
+    """The kernel's library (ctypes.PyDLL), compiled, loaded and checked on first use; None when it
+    cannot be had or QUADCOSIM_KERNEL=off. With QUADCOSIM_KERNEL=on, a kernel that does not build,
+    or whose layout does not match the mirrors here, is a UserError."""
     choice = os.environ.get(ENVIRONMENT_VARIABLE, "auto").strip().lower()
     if choice not in ("auto", "on", "off"):
         raise UserError(f"{ENVIRONMENT_VARIABLE}={choice!r}: expected auto, on or off")
@@ -143,20 +153,28 @@ def library():
     digest = hashlib.sha256(SOURCE.read_bytes()).hexdigest()
     if digest not in _LOADED:
         try:
-            # PyDLL: the loop holds the GIL, so that a pythonfmu FMU's call finds it taken by its thread
-            dll = ctypes.PyDLL(str(build_library(SOURCE)))
-            advance = dll.qc_advance
-            advance.argtypes, advance.restype = [ctypes.POINTER(Run)], ctypes.c_int
-            dll.qc_texts_free.argtypes, dll.qc_texts_free.restype = [ctypes.POINTER(Texts)], None
-            _LOADED[digest] = dll
+            _LOADED[digest] = _load()
         except OSError as error:
-            _LOADED[digest] = " ".join(str(error).split())
+            _LOADED[digest] = "does not build: " + " ".join(str(error).split())
+        except LayoutMismatch as error:
+            _LOADED[digest] = f"does not match kernel.py: {error}"
     found = _LOADED[digest]
     if isinstance(found, str):
         if choice == "on":
-            raise UserError(f"{ENVIRONMENT_VARIABLE}=on, but the stepping kernel does not build: {found}")
+            raise UserError(f"{ENVIRONMENT_VARIABLE}=on, but the stepping kernel {found}")
         return None
     return found
+
+
+def _load():
+    """kernel.c built and loaded, its layout checked; OSError when it does not build, LayoutMismatch."""
+    # PyDLL: the loop holds the GIL, so that a pythonfmu FMU's call finds it taken by its thread
+    dll = ctypes.PyDLL(str(build_library(SOURCE)))
+    check_layout(read_layout(dll), MIRRORS)
+    advance = dll.qc_advance
+    advance.argtypes, advance.restype = [ctypes.POINTER(Run)], ctypes.c_int
+    dll.qc_texts_free.argtypes, dll.qc_texts_free.restype = [ctypes.POINTER(Texts)], None
+    return dll
 
 
 def _address(array) -> int:
