@@ -47,7 +47,7 @@ from ..fmi.instance import CallSpec
 from ..systems.coupling import Moves
 from .layout import LayoutMismatch, check_layout, read_layout
 from .observer import Recorder
-from .plan import Derivatives, Entry, Get, Move, Rates, Set, Step
+from .plan import Derivatives, Entry, Get, Rates, Set, Step, Transfer
 
 SOURCE = Path(__file__).resolve().parent / "kernel.c"
 ENVIRONMENT_VARIABLE = "QUADCOSIM_KERNEL"
@@ -312,7 +312,7 @@ _SPECS = {Set: "set", Get: "get", Step: "step", Rates: "rates", Derivatives: "de
 def _lower(dll, entry: Entry, slave: int) -> list[Lowered]:
     """The kernel's operations of one entry of the plan (its node's slave the `slave`-th), each with
     the FMI function it calls; _Unsupported for an entry kernel.c cannot run."""
-    if isinstance(entry, Move):
+    if isinstance(entry, Transfer):
         return _moves(slave, entry.moves, entry.multiple)
     kind = _SPECS.get(type(entry))
     if kind is None:

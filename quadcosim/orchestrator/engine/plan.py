@@ -4,8 +4,8 @@ FixedStep (algorithm.py) makes the plan once: per phase n mod period, the entrie
 in order, each what one node does there. The Python path binds each entry once to the method it
 calls (`Call.of`); the compiled kernel (kernel.py) lowers each once into C operations. An entry
 with a `multiple` is timed: it is called with the time t [s] and its span of the step, the node's
-step multiple of the macro step h, cut at the last step. A new kind of entry is a new
-record here, and a new case in kernel.py's lowering (or the kernel leaves the plan to Python).
+step multiple of the macro step h, cut at the last step. A new kind of entry is a new record
+here, and a new case in kernel.py's lowering (or the kernel leaves the plan to Python).
 """
 
 from __future__ import annotations
@@ -28,8 +28,8 @@ class Entry:
         raise NotImplementedError
 
 
-class Move(Entry):
-    """An entry that moves values between the master's buffers (`moves`), no FMI call."""
+class Transfer(Entry):
+    """An entry that moves values between the master's buffers (its `moves`), with no FMI call."""
 
     __slots__ = ()
 
@@ -42,7 +42,7 @@ class Move(Entry):
 
 
 @dataclass(frozen=True, slots=True)
-class Pull(Move):
+class Pull(Transfer):
     """The node's inputs from its sources' current outputs, every connection."""
 
     node: Node
@@ -53,7 +53,7 @@ class Pull(Move):
 
 
 @dataclass(frozen=True, slots=True)
-class Hold(Move):
+class Hold(Transfer):
     """`Pull` of the connections that are no ramps (a ramp keeps its value of the step's start)."""
 
     node: Node
@@ -64,7 +64,7 @@ class Hold(Move):
 
 
 @dataclass(frozen=True, slots=True)
-class Tangents(Move):
+class Tangents(Transfer):
     """Each ramp's rate from its source's output derivative."""
 
     node: Node
@@ -75,7 +75,7 @@ class Tangents(Move):
 
 
 @dataclass(frozen=True, slots=True)
-class Slopes(Move):
+class Slopes(Transfer):
     """Each ramp's rate over the step: the secant where the source stepped already, else the
     tangent. Timed (multiple 1): a secant divides by the span."""
 
