@@ -22,23 +22,23 @@ class Snapshot:
     def __init__(self, nodes: list[Node]):
         self.nodes = nodes
         self.states = [None] * len(nodes)
-        buffers = [b.values for node in nodes for b in node.slave.inputs + node.slave.outputs]
-        self.buffers = [(b, type(b)(), ctypes.sizeof(b)) for b in buffers]
+        self.live = [b.values for node in nodes for b in node.slave.inputs + node.slave.outputs]
+        self.saved = [type(b)() for b in self.live]  # a copy of each live buffer
 
     def save(self) -> None:
         """Every slave's state now, and the exchange buffers; the states saved before are freed."""
         self.free()
         for k, node in enumerate(self.nodes):
             self.states[k] = node.slave.get_state()
-        for live, copy, size in self.buffers:
-            ctypes.memmove(copy, live, size)
+        for live, saved in zip(self.live, self.saved):
+            ctypes.memmove(saved, live, ctypes.sizeof(live))
 
     def restore(self, t: float) -> None:
         """Every slave back to its saved state, which was taken at communication point t [s]."""
         for k, node in enumerate(self.nodes):
             node.slave.set_state(self.states[k], t)
-        for live, copy, size in self.buffers:
-            ctypes.memmove(live, copy, size)
+        for live, saved in zip(self.live, self.saved):
+            ctypes.memmove(live, saved, ctypes.sizeof(live))
 
     def free(self) -> None:
         """fmi2FreeFMUstate of every saved state (the slaves must still be alive)."""
