@@ -11,7 +11,7 @@ import pytest
 import quadcosim
 from quadcosim.cli import main
 from quadcosim.orchestrator.errors import UserError
-from quadcosim.orchestrator.systems.system import Connection, Endpoint
+from quadcosim.orchestrator.systems.system import Connection, Endpoint, System
 from quadcosim.orchestrator.systems.system_file import read_system, write_system
 from quadcosim.quadrotor import QUADROTOR
 from quadcosim.quadrotor.system import WIRING
@@ -70,6 +70,19 @@ def test_write_then_read_gives_the_same_system(tmp_path, loop_fmus):
     system = read_system(loop_file(tmp_path, loop_fmus))
     again = read_system(write_system(system, tmp_path / "copy" / "again.toml"))
     assert again == system
+
+
+def test_any_name_and_string_round_trips(tmp_path, loop_fmus):
+    """Keys that TOML must quote (`ö`, a space) and strings with control characters (a carriage
+    return, a tab, a quote, a backslash) are written as valid TOML that reads back the same."""
+    system = System(
+        "loop\r\n\"2\"",
+        {"ö": loop_fmus["gain"], "lag": loop_fmus["lag"]},
+        [Connection(E("lag.y"), E("ö.u")), Connection(E("ö.y"), E("lag.u"), 2.0, 0.5, True)],
+        {"ö": {"ö": "a\rb\tc\\d", "k w": -2.5e-300, "on": True, "n": 3}},
+        {"ö": 2},
+    )
+    assert read_system(write_system(system, tmp_path / "any.toml")) == system
 
 
 def test_the_default_system_is_a_system_file_with_our_fmus_by_name():

@@ -33,6 +33,8 @@ import sys
 from collections.abc import Callable, Mapping
 from pathlib import Path
 
+import tomli_w
+
 from ..errors import UserError
 from .system import Connection, Endpoint, System
 
@@ -164,32 +166,35 @@ def _connection(entry, k: int, path: Path) -> Connection:
 
 
 def write_system(system: System, path: str | Path, names: Mapping[Path, str] | None = None) -> Path:
-    """Write `system` as a TOML system file; `names` gives the `quadcosim:NAME` of built-in FMUs,
-    every other FMU is written as its path relative to the file (absolute when it has none)."""
+    """Write `system` as a TOML system file (by tomli-w), and return its path.
+
+    - `system`: the System to write;
+    - `path`: the file to write (its folders are made);
+    - `names`: the `quadcosim:NAME` of built-in FMUs by their path; every other FMU is written as
+      its path relative to the file (absolute when it has none).
+    """
     path = Path(path)
     names = {Path(p).resolve(): n for p, n in (names or {}).items()}
-    lines = [f"name = {_toml(system.name)}", ""]
+    instances = {}
     for instance, fmu in system.instances.items():
-        lines.append(f"[instances.{instance}]")
         resolved = Path(fmu).resolve()
-        source = f"{LIBRARY_FMU}{names[resolved]}" if resolved in names else _relative(resolved, path)
-        lines.append(f"fmu = {_toml(source)}")
+        spec = {"fmu": f"{LIBRARY_FMU}{names[resolved]}" if resolved in names else _relative(resolved, path)}
         if instance in system.multiples:
-            lines.append(f"step_multiple = {system.multiples[instance]}")
-        start = system.parameters.get(instance, {})
-        if start:
-            lines.append(f"[instances.{instance}.start]")
-            lines += [f"{_key(k)} = {_toml(v)}" for k, v in start.items()]
-        lines.append("")
+            spec["step_multiple"] = system.multiples[instance]
+        if system.parameters.get(instance):
+            spec["start"] = dict(system.parameters[instance])
+        instances[instance] = spec
+    connections = []
     for c in system.connections:
-        lines += ["[[connections]]", f"from = {_toml(str(c.source))}", f"to = {_toml(str(c.target))}"]
+        entry = {"from": str(c.source), "to": str(c.target)}
         if c.factor is not None:
-            lines += [f"factor = {_toml(c.factor)}", f"offset = {_toml(c.offset)}"]
+            entry |= {"factor": c.factor, "offset": c.offset}
         if c.suppress_unit_conversion:
-            lines.append("suppress_unit_conversion = true")
-        lines.append("")
+            entry["suppress_unit_conversion"] = True
+        connections.append(entry)
+    document = {"name": system.name, "instances": instances, "connections": connections}
     path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text("\n".join(lines), encoding="utf-8")
+    path.write_text(tomli_w.dumps(document), encoding="utf-8")
     return path
 
 
@@ -198,19 +203,3 @@ def _relative(fmu: Path, path: Path) -> str:
         return fmu.relative_to(path.resolve().parent).as_posix()
     except ValueError:
         return fmu.as_posix()
-
-
-def _key(name: str) -> str:
-    return name if name.replace("_", "").replace("-", "").isalnum() else _toml(name)
-
-
-def _toml(value) -> str:
-    """A TOML literal of a str, bool, int or float (floats to the last digit)."""
-    if isinstance(value, bool):
-        return "true" if value else "false"
-    if isinstance(value, int):
-        return str(value)
-    if isinstance(value, float):
-        return repr(value)
-    text = str(value).replace("\\", "\\\\").replace('"', '\\"').replace("\n", "\\n")
-    return f'"{text}"'
