@@ -76,7 +76,7 @@ def test_any_name_and_string_round_trips(tmp_path, loop_fmus):
     """Keys that TOML must quote (`ö`, a space) and strings with control characters (a carriage
     return, a tab, a quote, a backslash) are written as valid TOML that reads back the same."""
     system = System(
-        "loop\r\n\"2\"",
+        'loop\r\n"2"',
         {"ö": loop_fmus["gain"], "lag": loop_fmus["lag"]},
         [Connection(E("lag.y"), E("ö.u")), Connection(E("ö.y"), E("lag.u"), 2.0, 0.5, True)],
         {"ö": {"ö": "a\rb\tc\\d", "k w": -2.5e-300, "on": True, "n": 3}},
