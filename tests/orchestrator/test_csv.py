@@ -1,16 +1,13 @@
-"""The CSV's numbers: quadcosim/orchestrator/results/csv_rows.c and the Python fallback write exactly what
-numpy.savetxt with "%.17g" writes (the files of every run before the C writer), byte for byte.
+"""The CSV's numbers: every float64 as the shortest text that reads back as the same float64
+(pyarrow's writer), every integer digit for digit, Booleans as 1 and 0, Strings quoted.
 
-A bug in the C digits (rounding of an exact tie, the fixed/exponential boundary at 1e-5 and 1e17,
-a carry to 10^17 that must move the exponent, negative zero, a NaN with its sign bit set, the
-values left to snprintf) shows here as a differing line.
+A writer with too few digits (`%.15g`) fails the read-back tests; one with too many (`%.17g`, as
+before: `0.0030000000000000001`) fails the shortest-text test; a lost sign of -0.0, a NaN or
+infinity written as something np.loadtxt cannot read, or an integer beyond 2**53 through a
+float64 shows as a differing value or line.
 """
 
 from __future__ import annotations
-
-import io
-import shutil
-from decimal import Decimal
 
 import numpy as np
 import pytest
@@ -20,78 +17,109 @@ from quadcosim.orchestrator.results.outcome import Outcome
 from quadcosim.orchestrator.results.result import Result
 
 
-def savetxt(table: np.ndarray) -> str:
-    out = io.StringIO()
-    np.savetxt(out, table, fmt="%.17g", delimiter=",")
-    return out.getvalue()
-
-
-def exact_ties(count: int) -> list[float]:
-    """Doubles whose exact decimal expansion has 18 significant digits ending in 5: "%.17g" must
-    round them half to even."""
-    rng = np.random.default_rng(5)
-    found = []
-    while len(found) < count:
-        x = float(int(rng.integers(1, 2**53)) | 1) * 2.0 ** -int(rng.integers(1, 70))
-        digits = Decimal(x).as_tuple().digits
-        if len(digits) == 18 and digits[-1] == 5:
-            found += [x, -x]
-    return found
-
-
 def edges() -> list[float]:
+    """Powers of ten and their neighbours, whole numbers, the fixed/exponential boundaries,
+    zeros of both signs, infinities, subnormals and the extremes."""
     powers = [10.0**k for k in range(-45, 25)]
-    values = [
+    return [
         *powers,
         *(np.nextafter(p, np.inf) for p in powers),
         *(np.nextafter(p, -np.inf) for p in powers),
         *(float(k) for k in range(-1000, 1001)),
         9.9999999999999999e15, 99999999999999990.0, 1e17, 9.99999999999999999e-5, 0.0001, 1e16 + 2,
-        2.0**53, 2.0**56, 2.0**57 - 8, 1 + 2.0**-17, 0.5 + 2.0**-18,
-        0.0, -0.0, np.inf, -np.inf, 5e-324, -5e-324, 2.2250738585072014e-308, 1.7976931348623157e308,
-    ]
-    nans = [0x7FF8000000000000, 0xFFF8000000000000, 0x7FF0000000000001, 0xFFFFFFFFFFFFFFFF]  # signs, payloads
-    return [*values, *np.array(nans, np.uint64).view(np.float64)]
+        2.0**53, 2.0**56, 2.0**57 - 8, 1 + 2.0**-17, 0.5 + 2.0**-18, 0.1 + 0.2,
+        0.0, -0.0, np.inf, -np.inf, 5e-324, -5e-324, 2.2250738585072009e-308, 2.2250738585072014e-308,
+        1.7976931348623157e308,
+    ]  # fmt: skip
 
 
 def tables() -> dict[str, np.ndarray]:
     rng = np.random.default_rng(7)
     bits = rng.integers(0, 2**64, 60_000, dtype=np.uint64, endpoint=False).view(np.float64)
+    subnormal = rng.integers(1, 2**52, 6_000, dtype=np.uint64).view(np.float64) * rng.choice([-1, 1], 6_000)
     scaled = rng.standard_normal(60_000) * 10.0 ** rng.integers(-45, 22, 60_000)
     return {
-        "random bit patterns": bits.reshape(-1, 6),
-        "normal values of every scale": scaled.reshape(-1, 5),
-        "exact ties": np.array(exact_ties(2_000)).reshape(-1, 4),
-        "edges": np.array(edges()).reshape(-1, 1),
-        "a time grid": (np.arange(10_001) * 0.001).reshape(-1, 1),
+        "random bit patterns": bits,
+        "subnormals": subnormal,
+        "normal values of every scale": scaled,
+        "edges": np.array(edges()),
+        "a time grid": np.arange(10_001) * 0.001,
     }
 
 
+def written(tmp_path, columns: dict[str, np.ndarray], time: np.ndarray | None = None):
+    """(the CSV's lines, load_csv's columns) of a result with these columns."""
+    time = np.arange(len(next(iter(columns.values())))) * 1e-3 if time is None else time
+    path = results.write_csv(Result("r", "", time, columns, {}, Outcome(complete=True)), tmp_path / "r.csv")
+    return path.read_text(encoding="utf-8").splitlines(), results.load_csv(path)
+
+
 @pytest.mark.parametrize("name", list(tables()))
-def test_the_c_writer_writes_what_savetxt_writes(name):
-    assert shutil.which("cc") or shutil.which("gcc"), "no C compiler: the C writer cannot be tested"
-    assert results._csv_library() is not None  # built and loaded
-    table = tables()[name]
-    assert bytes(results.csv_rows(table)) == savetxt(table).encode()
+def test_every_float_reads_back_bit_for_bit(tmp_path, name):
+    values = tables()[name]
+    _, back = written(tmp_path, {"x": values})
+    nan = np.isnan(values)
+    assert np.array_equal(np.isnan(back["x"]), nan)  # a NaN reads back as a NaN (its payload is not kept)
+    assert np.array_equal(back["x"][~nan].view(np.uint64), values[~nan].view(np.uint64))  # -0.0 too
 
 
-@pytest.mark.parametrize("name", ["exact ties", "edges", "a time grid"])
-def test_the_python_writer_writes_what_savetxt_writes(name):
-    table = tables()[name]
-    assert results.python_csv_rows(table) == savetxt(table).encode()
+@pytest.mark.parametrize("name", ["edges", "normal values of every scale", "a time grid"])
+def test_every_float_is_the_shortest_text_that_reads_back(tmp_path, name):
+    """Its significant digits are those of Python's repr, the shortest round-trip digits."""
+    values = tables()[name]
+    lines, _ = written(tmp_path, {"x": values})
+    cells = [line.split(",")[1] for line in lines[1:]]
+    assert [_digits(c) for c in cells] == [_digits(repr(float(v))) for v in values]
 
 
-@pytest.mark.parametrize("compiled", [True, False])
-def test_a_result_csv_is_its_header_and_savetxt_rows(tmp_path, monkeypatch, compiled):
-    if not compiled:
-        monkeypatch.setattr(results, "_csv_library", lambda: None)
+def _digits(text: str) -> str:
+    """The significant digits of a number's text: `-1.250e-07` -> `125`, `inf` -> `inf`."""
+    mantissa = text.lstrip("-").split("e")[0].replace(".", "")
+    return mantissa.strip("0") or "0"
+
+
+def test_floats_read_as_a_person_writes_them(tmp_path):
+    lines, _ = written(tmp_path, {"x": np.array([0.003, 3.0, -0.0, np.nan, -np.inf, 1e-7, 1e22])})
+    assert lines[1:] == [
+        "0,0.003",
+        "0.001,3",
+        "0.002,-0",
+        "0.003,nan",
+        "0.004,-inf",
+        "0.005,1e-7",
+        "0.006,1e+22",
+    ]
+
+
+def test_integers_booleans_and_strings(tmp_path):
+    columns = {
+        "i": np.array([2**62 + 1, -(2**63)], np.int64),
+        "u": np.array([2**64 - 1, 7], np.uint64),
+        "b": np.array([True, False]),
+        "s": np.array(['say "hi", then go', ""], object),
+        "m[1,2]": np.array([0.5, -2.0]),
+    }
+    lines, back = written(tmp_path, columns)
+    assert lines == [
+        'time,i,u,b,s,"m[1,2]"',
+        '0,4611686018427387905,18446744073709551615,1,"say ""hi"", then go",0.5',
+        '0.001,-9223372036854775808,7,0,"",-2',
+    ]
+    assert list(back["s"]) == ['say "hi", then go', ""] and list(back["m[1,2]"]) == [0.5, -2.0]
+
+
+def test_a_result_csv_replaces_the_old_file_and_reads_back(tmp_path):
     rng = np.random.default_rng(3)
-    time = np.arange(9_000) * 1e-3  # more rows than one block
-    columns = {"a.x": rng.standard_normal(9_000), "b.y": rng.standard_normal(9_000) * 1e-9, "m[1,2]": time**3}
-    result = Result("r", "", time, columns, {}, Outcome(complete=True))
+    time = np.arange(9_000) * 1e-3
+    columns = {"a.x": rng.standard_normal(9_000), "b.y": rng.standard_normal(9_000) * 1e-9, "c.z": time**3}
     (tmp_path / "r.csv").write_text("an older file, replaced\n")
-    path = results.write_csv(result, tmp_path / "r.csv")
-    expected = 'time,a.x,b.y,"m[1,2]"\n' + savetxt(np.column_stack([time, *columns.values()]))
-    assert path.read_text() == expected
+    lines, back = written(tmp_path, columns, time)
+    assert lines[0] == "time,a.x,b.y,c.z" and len(lines) == 9_001
     assert [p.name for p in tmp_path.iterdir()] == ["r.csv"]  # no work file left
-    assert np.array_equal(results.load_csv(path)["b.y"], columns["b.y"])
+    assert all(np.array_equal(back[name], column) for name, column in columns.items())
+    assert np.array_equal(back["time"], time)
+
+
+def test_a_result_without_points_is_its_header(tmp_path):
+    lines, back = written(tmp_path, {"a.x": np.zeros(0)}, np.zeros(0))
+    assert lines == ["time,a.x"] and len(back["a.x"]) == 0

@@ -2,20 +2,16 @@
 and NAME.parquet when asked.
 
 The CSV's first column is `time` [s], then one column per output named `instance.variable`,
-every number with 17 significant digits (a float64 reads back exactly; an integer beyond 2**53, of
-an FMI 3.0 Int64 or UInt64, digit for digit), every String quoted ("" for a quote inside), and
-so is a column name with a comma (an element of an FMI 3.0 matrix, `m[1,2]`).
-`load_csv` reads one back.
-
-The numbers are written as `"%.17g" % value` writes them, by quadcosim/orchestrator/results/csv_rows.c (a tenth of
-the time), compiled on first use into the per-user cache like the stepping kernel; without a C
-compiler, by Python's own formatting. Both give the same bytes as numpy.savetxt with "%.17g".
+every float as the shortest text that reads back as the same float64 (`0.003`, `1e-7`, `nan`,
+`-inf`; pyarrow's CSV writer, whose formatting is the double-conversion library's), every
+integer digit for digit (an FMI 3.0 Int64 or UInt64 beyond 2**53 too), a Boolean as 1 or 0,
+every String quoted ("" for a quote inside), and so is a column name with a comma (an element of
+an FMI 3.0 matrix, `m[1,2]`). `load_csv` reads one back.
 """
 
 from __future__ import annotations
 
 import csv
-import ctypes
 import functools
 import io
 import json
@@ -28,13 +24,6 @@ import numpy as np
 
 from ..errors import UserError
 from .result import Result
-
-#: Digits written per value: enough for a float64 to read back exactly.
-CSV_FORMAT = "%.17g"
-#: Rows formatted at a time.
-_CHUNK = 4096
-#: Characters of one value at most, its separator included ("-2.2250738585072014e-308,").
-_WIDTH = 25
 
 
 def versions() -> dict[str, str]:
@@ -59,11 +48,11 @@ def _versions() -> dict[str, str]:
 def write_csv(result: Result, path: Path) -> Path:
     """The columns as CSV (`time` first), into a new file that then replaces `path` (a reader
     sees the old file or the new one; and on a file system that discards freed blocks, as here,
-    truncating the old file in place cost more than writing a new one)."""
+    truncating the old file in place cost more than writing a new one). Returns `path`."""
     path.parent.mkdir(parents=True, exist_ok=True)
     new = path.with_name(f".{path.name}.{os.getpid()}.tmp")
     try:
-        with open(new, "w", newline="") as f:
+        with open(new, "wb") as f:
             _write_rows(result, f)
         os.replace(new, path)
     finally:
@@ -71,71 +60,29 @@ def write_csv(result: Result, path: Path) -> Path:
     return path
 
 
-def _write_rows(result: Result, f: io.TextIOWrapper) -> None:
-    """The header and the rows, block by block."""
-    names = list(result.columns)
-    texts = {k for k, name in enumerate(names, start=1) if result.columns[name].dtype == object}
-    wide = {k for k, name in enumerate(names, start=1) if _wide(result.columns[name])}  # FMI 3.0's 64-bit
-    f.write(",".join(_quoted(n) if "," in n or '"' in n else n for n in ["time", *names]) + "\n")
-    buffer = np.empty(_WIDTH * min(len(result.time), _CHUNK) * (len(names) + 1) + 1, np.uint8)
-    for start in range(0, len(result.time), _CHUNK):
-        rows = slice(start, start + _CHUNK)
-        if not texts and not wide:
-            table = np.empty((len(result.time[rows]), len(names) + 1))
-            table[:, 0] = result.time[rows]
-            for k, name in enumerate(names, start=1):
-                table[:, k] = result.columns[name][rows]
-            f.flush()  # the header and earlier rows, before these bytes
-            f.buffer.write(csv_rows(table, buffer))
-            continue
-        columns = [result.time[rows], *(result.columns[name][rows] for name in names)]
-        for row in zip(*columns):
-            cells = (
-                _quoted(v) if k in texts else str(v) if k in wide else CSV_FORMAT % float(v)
-                for k, v in enumerate(row)
-            )
-            f.write(",".join(cells) + "\n")
+def _write_rows(result: Result, f: io.BufferedWriter) -> None:
+    """The header (UTF-8), then the rows by pyarrow's CSV writer."""
+    import pyarrow as pa
+    import pyarrow.csv as pa_csv
+
+    names = ["time", *result.columns]
+    f.write((",".join(_quoted(n) if "," in n or '"' in n else n for n in names) + "\n").encode())
+    arrays = [_arrow_column(result.time), *(_arrow_column(v) for v in result.columns.values())]
+    table = pa.Table.from_arrays(arrays, names=[str(k) for k in range(len(arrays))])
+    pa_csv.write_csv(table, f, pa_csv.WriteOptions(include_header=False))
 
 
-def csv_rows(table: np.ndarray, buffer: np.ndarray | None = None) -> bytes | memoryview:
-    """The rows of a float64 table as CSV lines (ASCII), every value `"%.17g" % value`;
-    `buffer`: bytes to format in, reused from table to table (_WIDTH per value, plus one)."""
-    library = _csv_library()
-    if library is None:
-        return python_csv_rows(table)
-    table = np.ascontiguousarray(table, dtype=np.float64)
-    if buffer is None or len(buffer) <= _WIDTH * table.size:
-        buffer = np.empty(_WIDTH * table.size + 1, np.uint8)
-    written = library.qc_csv_rows(table.ctypes.data, table.shape[0], table.shape[1], buffer.ctypes.data)
-    return buffer[:written].data
+def _arrow_column(values: np.ndarray):
+    """A column as pyarrow writes it: floats as float64, Booleans as 1 and 0, Strings as text."""
+    import pyarrow as pa
 
-
-def python_csv_rows(table: np.ndarray) -> bytes:
-    """`csv_rows` by Python's formatting (without a C compiler): the same bytes."""
-    line = ",".join([CSV_FORMAT] * table.shape[1]) + "\n"
-    return ((line * len(table)) % tuple(table.ravel().tolist())).encode("ascii")
-
-
-@functools.cache
-def _csv_library():
-    """quadcosim/orchestrator/results/csv_rows.c loaded (compiled on first use), or None when it cannot be built."""
-    from ..compiled import build_library
-
-    try:
-        library = ctypes.CDLL(str(build_library(Path(__file__).with_name("csv_rows.c"))))
-    except OSError:
-        return None
-    function = library.qc_csv_rows
-    function.argtypes = [ctypes.c_void_p, ctypes.c_int64, ctypes.c_int64, ctypes.c_void_p]
-    function.restype = ctypes.c_int64
-    return library
-
-
-def _wide(values: np.ndarray) -> bool:
-    """Integers a float64 does not hold exactly (beyond 2**53): written digit for digit."""
-    if values.dtype.kind not in "iu" or not len(values):
-        return False
-    return float(np.abs(values.astype(float)).max()) > 2.0**53
+    if values.dtype == object:
+        return pa.array(values.tolist(), pa.string())
+    if values.dtype.kind == "b":
+        return pa.array(values.astype(np.uint8))
+    if values.dtype.kind == "f":
+        return pa.array(values.astype(np.float64, copy=False))
+    return pa.array(values)
 
 
 def _quoted(text: str) -> str:
