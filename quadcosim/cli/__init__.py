@@ -12,6 +12,7 @@ import gc
 import os
 import sys
 
+from ..fmus.supported import UnsupportedRelease
 from ..orchestrator.errors import UserError
 from . import animate, run, sweep, tools, verify
 from .options import Parser, add_run_options, positive
@@ -151,7 +152,7 @@ def _command(argv: list[str] | None) -> int:
         return 0
     try:
         return COMMANDS[args.command](args)
-    except UserError as error:
+    except (UserError, UnsupportedRelease) as error:  # a pythonfmu we cannot build with, too
         for line in str(error).splitlines() or ["(no message)"]:
             print(f"quadcosim: error: {line}", file=sys.stderr)
         return 2

@@ -47,9 +47,12 @@ from fmpy import read_model_description
 
 from .. import components
 from ..cache import cache_dir
+from . import supported
 from .runtime.description import fmu_guid
 from .shim import build as shim
 from .shim.toolchain import compilers
+
+supported.require("pythonfmu")  # pythonfmu3 where it is imported, when an FMI 3.0 FMU is built
 
 FMUS_DIR = Path(__file__).resolve().parent
 COMPONENTS_DIR = Path(components.__file__).resolve().parent
@@ -145,6 +148,7 @@ def _sources_state(fmu: Fmu) -> tuple[str, int]:
     if fmu.fmi == 3:
         import pythonfmu3  # only here and for building: 4 ms of every run otherwise
 
+        supported.require("pythonfmu3")
         versions += f"pythonfmu3 {pythonfmu3.__version__}\0"
     else:
         versions += f"shim {' '.join(sorted(compilers()))}\0"
