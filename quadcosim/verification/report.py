@@ -5,15 +5,21 @@ Every number here comes out of a run made by `build_report`: the co-simulation o
 grid (verification.reference). Nothing is tuned towards the paper: where the paper gives a
 number, it stands next to ours. `write_report(DIR)` writes DIR.md and DIR/*.png (the PNGs
 already in DIR are removed first).
+
+The prose is a Jinja2 template, quadcosim/verification/templates/reproduction.md.j2 (with the
+macros of sections.md.j2); this module makes the runs and gives the template their numbers
+(`report_view`) and tables (`markdown_table`), and renders it (`render_report`).
 """
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import jinja2
 import numpy as np
 
 from quadcosim.components import phases
@@ -98,31 +104,56 @@ def _seconds(value: float) -> str:
 
 
 def plot_case(case: Case, path: Path, dpi: int = DPI) -> None:
-    """The figure of `quadcosim run` (quadcosim/orchestrator/results/plot.py, the quadrotor's panels), with the
-    reference as a thin black dashed line over each curve."""
+    """The figure of `quadcosim run` (quadcosim/orchestrator/results/plot.py, the quadrotor's
+    panels), with the reference as a thin black dashed line over each curve."""
     plot_result(case.run.result, path, reference=case.reference, dpi=dpi)
+
+
+# ---------------------------------------------------------------- the template
+
+
+@functools.cache
+def _templates() -> jinja2.Environment:
+    """The report's templates (quadcosim/verification/templates/), markdown as written: no escaping,
+    a block tag's own line left out of the text, an undefined name an error."""
+    environment = jinja2.Environment(
+        loader=jinja2.PackageLoader("quadcosim.verification", "templates"),
+        autoescape=False,
+        trim_blocks=True,
+        lstrip_blocks=True,
+        keep_trailing_newline=True,
+        undefined=jinja2.StrictUndefined,
+    )
+    environment.filters["fmt"] = format  # {{ x|fmt(".2e") }}: Python's format(x, ".2e")
+    environment.filters["oneline"] = _oneline
+    return environment
+
+
+def _oneline(text: str) -> str:
+    """A paragraph wrapped in the template as the one line it is in the report."""
+    return " ".join(line.strip() for line in text.strip().splitlines())
+
+
+def _section(name: str, *args) -> str:
+    """Macro `name` of quadcosim/verification/templates/sections.md.j2, rendered with `args`."""
+    return str(getattr(_templates().get_template("sections.md.j2").module, name)(*args)).strip("\n")
 
 
 # ---------------------------------------------------------------- sections
 
 
-def case_section(case: Case, heading: str, figures: str) -> str:
-    """Heading, description, figure and the scenario's checks."""
-    scenario = case.run.prepared.scenario
-    lines = [
-        f"### {heading}",
-        "",
-        f"`{scenario.name}`: {scenario.description}. Master {case.run.prepared.master}, "
-        f"step {case.run.prepared.step * 1e3:g} ms, {case.run.prepared.stop:g} s.",
-        "",
-        f"![{scenario.name}]({figures}/{scenario.name}.png)",
-        "",
-    ]
-    if case.run.result.checks:
-        lines += ["Checks of the scenario:", ""]
-        lines += [f"- `{c.line()}`" for c in case.run.result.checks]
-        lines.append("")
-    return "\n".join(lines)
+def case_view(case: Case) -> dict:
+    """What the report says of one scenario: name, description, master, step [ms], stop [s] and
+    its checks' lines."""
+    p = case.run.prepared
+    return {
+        "name": p.scenario.name,
+        "description": p.scenario.description,
+        "master": p.master,
+        "step_ms": p.step * 1e3,
+        "stop": p.stop,
+        "checks": [c.line() for c in case.run.result.checks],
+    }
 
 
 def settling_section(case: Case) -> str:
@@ -143,30 +174,25 @@ def settling_section(case: Case) -> str:
     return markdown_table(header, rows)
 
 
-def gyro_section(case: Case, params) -> str:
-    """The largest gyroscopic torque of test five, next to the paper's 3.005e-5 N m."""
+def gyro_view(case: Case, params) -> dict:
+    """Test five's gyroscopic torque: its table next to the paper's 3.005e-5 N m, the run's stop
+    [s], max |Omega| [rad/s], max |(p, q)| [rad/s] and the |Omega| the paper's torque needs [rad/s]."""
     c = case.columns
     torque = float(np.max(c["body.gyro_torque"]))
     Omega = c["propulsion.w1"] - c["propulsion.w2"] + c["propulsion.w3"] - c["propulsion.w4"]
     rate = float(np.max(np.hypot(c["body.p"], c["body.q"])))
-    needed = PAPER_GYRO_TORQUE / (params.Jr * rate) if rate > 0 else math.inf
-    return "\n".join(
-        [
-            markdown_table(
-                ["quantity", "this model", "paper"],
-                [["max of `body.gyro_torque` [N m]", f"{torque:.3e}", f"{PAPER_GYRO_TORQUE:.3e}"]],
-            ),
-            "",
-            f"The torque is |Jr Omega (q, -p, 0)| with Omega = w1 - w2 + w3 - w4. Over the "
-            f"{case.run.prepared.stop:g} s of test five, max |Omega| = "
-            f"{float(np.max(np.abs(Omega))):.3e} rad/s "
-            f"and max |(p, q)| = {rate:.4f} rad/s. U4_ff raises all four voltages alike and U1_ff "
-            "moves V1 and V3 by opposite amounts; with the same linear motor model on every rotor "
-            "(phase map of the hover trim) w1 + w3 and w2 + w4 then stay equal, so Omega and the "
-            f"torque stay at rounding level. The paper's {PAPER_GYRO_TORQUE:.3e} N m at this roll rate "
-            f"would need |Omega| = {needed:.3g} rad/s.",
-        ]
+    table = markdown_table(
+        ["quantity", "this model", "paper"],
+        [["max of `body.gyro_torque` [N m]", f"{torque:.3e}", f"{PAPER_GYRO_TORQUE:.3e}"]],
     )
+    return {
+        "table": table,
+        "stop": case.run.prepared.stop,
+        "omega": float(np.max(np.abs(Omega))),
+        "rate": rate,
+        "paper": PAPER_GYRO_TORQUE,
+        "needed": PAPER_GYRO_TORQUE / (params.Jr * rate) if rate > 0 else math.inf,
+    }
 
 
 def phase_table(cases: dict[str, Case]) -> str:
@@ -200,20 +226,7 @@ def models_section(params) -> str:
 
 def trim_section(params=None) -> str:
     """The trim table (`quadcosim trim`) and Table 4 with the models the trims pick."""
-    params = params or load_parameters()
-    return "\n".join(
-        [
-            "Table 4 and Table 5, and which rotor of which movement phase uses each model:",
-            "",
-            models_section(params),
-            "",
-            "The trims (`quadcosim trim`):",
-            "",
-            "```",
-            trim_text(),
-            "```",
-        ]
-    )
+    return _section("trims", models_section(params or load_parameters()), trim_text())
 
 
 def scenario_error_table(cases: dict[str, Case]) -> str:
@@ -263,118 +276,79 @@ def _diff(a: dict, b: dict, variable: str) -> float:
     return float(np.max(np.abs(a[variable] - b[variable])))
 
 
-def _fastest(modes: np.ndarray) -> str:
-    return f"{modes[0].real:.1f}"
-
-
-def deviations_section(cases: dict[str, Case], ref: References, params) -> str:
-    """Each departure from the paper's letter (docs/model.md) with what it changes, measured."""
+def deviations_view(cases: dict[str, Case], ref: References, params) -> dict:
+    """What each departure from the paper's letter (docs/model.md) changes, measured: settling
+    times as "roll / pitch / yaw" [s], largest differences [rad, rad/s], final values (SI units)."""
     hr = ref("hover-recovery")
     yaw = ref("yaw-step")
-    items = []
+    d = {"hr": _settle3(hr), "yaw_end": yaw["time"][-1], "Ix": params.Ix}
 
     letter = ref("hover-recovery", variant=undo("gyro_sign"))
-    coupled = max(
-        float(np.max(cases[n].columns["body.gyro_torque"])) for n in ("pitch-step", "yaw-step", "gyroscopic")
-    )
-    items.append(
-        "**Gyroscopic term, y row of Eq. 19.** The paper prints I_y q' + (Ix - Iz) p r + Jr Omega p = tau_y; "
-        "Euler's equations with the rotor momentum [0, 0, Jr Omega] give - Jr Omega p on the left "
-        "(docs/model.md, correction 1). *What it changes:* in the hover recovery theta differs by at most "
-        f"{_diff(letter, hr, 'body.theta'):.2e} rad with the paper's sign; 2 % settling roll / pitch / yaw "
-        f"{_settle3(letter)} s instead of {_settle3(hr)} s. In tests three to five the gyroscopic torque "
-        f"stays below {coupled:.1e} N m, so the sign does not show there."
-    )
+    d["gyro"] = {
+        "theta": _diff(letter, hr, "body.theta"),
+        "settle": _settle3(letter),
+        "coupled": max(
+            float(np.max(cases[n].columns["body.gyro_torque"]))
+            for n in ("pitch-step", "yaw-step", "gyroscopic")
+        ),
+    }
     letter = ref("hover-recovery", variant=undo("z_inertia"))
-    items.append(
-        "**Inertia difference, z row of Eq. 19.** The paper prints (Iy - Iz) p q; Euler's equations give "
-        f"(Iy - Ix) p q (correction 2), which is zero with Table 2's Ix = Iy = {params.Ix:g} kg m^2. "
-        "*What it changes:* in the hover recovery psi differs by at most "
-        f"{_diff(letter, hr, 'body.psi'):.2e} rad; settling {_settle3(letter)} s instead of {_settle3(hr)} s."
-    )
+    d["inertia"] = {"psi": _diff(letter, hr, "body.psi"), "settle": _settle3(letter)}
     letter = ref("hover-recovery", variant=undo("drag_sign"))
     yaw_letter = ref("yaw-step", variant=undo("drag_sign"))
-    items.append(
-        "**Rotational drag, Eq. 27.** The paper prints M_ad = + r_ad Omega, which feeds energy into any "
-        "rotation; the drag here opposes it, - r_ad w (correction 3). *What it changes:* hover recovery "
-        f"settling {_settle3(letter)} s instead of {_settle3(hr)} s (roll differs by up to "
-        f"{_diff(letter, hr, 'body.phi'):.3f} rad); in test four, without feedback, the yaw rate at "
-        f"{yaw['time'][-1]:g} s is {yaw_letter['body.r'][-1]:.3f} rad/s instead of "
-        f"{yaw['body.r'][-1]:.3f} rad/s "
-        f"(psi {yaw_letter['body.psi'][-1]:.3f} rad instead of {yaw['body.psi'][-1]:.3f} rad): the rotation "
-        "grows instead of approaching the drag-limited rate."
-    )
+    d["drag"] = {
+        "settle": _settle3(letter),
+        "phi": _diff(letter, hr, "body.phi"),
+        "r_letter": yaw_letter["body.r"][-1],
+        "r": yaw["body.r"][-1],
+        "psi_letter": yaw_letter["body.psi"][-1],
+        "psi": yaw["body.psi"][-1],
+    }
     off = {"body.rotor_reaction": False}
     without = ref("hover-recovery", off)
-    yaw_without = ref("yaw-step", off)
     hover = ref.settings("phase-hover")
     fast_on, fast_off = linear_modes(hover), linear_modes({**hover, **off})
-    items.append(
-        "**Reaction of accelerating rotors, Jr Omega'.** It follows from Eq. 17 but is missing in Eq. 19; "
-        "it is kept, behind `body.rotor_reaction` (on by default). *What it changes:* hover recovery "
-        f"settling {_settle3(hr)} s with it, {_settle3(without)} s without (psi differs by up to "
-        f"{_diff(without, hr, 'body.psi'):.4f} rad); test four's psi at {yaw['time'][-1]:g} s is "
-        f"{yaw['body.psi'][-1]:.4f} rad with it and {yaw_without['body.psi'][-1]:.4f} rad without. "
-        "Linearised at the hover trim with the PD on, the fastest closed-loop mode is "
-        f"{_fastest(fast_on)} 1/s with the term and {_fastest(fast_off)} 1/s without: through it the yaw "
-        "derivative gain acts on the rotor acceleration, and the loop gets a time constant of "
-        f"{-1e3 / fast_on[0].real:.2f} ms (see the co-simulation error below)."
-    )
-    rad = ref("hover-recovery", {"controller.angle_unit": "rad"})
-    items.append(
-        "**Units of the gains.** Table 7 gives the PD gains without a unit; they are read per degree "
-        '(`controller.angle_unit = "deg"`). *What it changes:* per radian, the hover recovery settles '
-        f"(2 %, roll / pitch / yaw) in {_settle3(rad)} s instead of {_settle3(hr)} s."
-    )
+    d["reaction"] = {
+        "settle_without": _settle3(without),
+        "psi": _diff(without, hr, "body.psi"),
+        "yaw_psi": yaw["body.psi"][-1],
+        "yaw_psi_without": ref("yaw-step", off)["body.psi"][-1],
+        "fast_on": fast_on[0].real,
+        "fast_off": fast_off[0].real,
+        "time_constant_ms": -1e3 / fast_on[0].real,
+    }
+    d["per_radian"] = _settle3(ref("hover-recovery", {"controller.angle_unit": "rad"}))
     chosen = sorted({m for t in trim_table(params) for m in t.models})
-    unused = [k for k in range(1, len(params.models) + 1) if k not in chosen]
     interpolated = ref("hover-recovery", {"propulsion.switching": "interpolated"})
-    items.append(
-        "**Which motor model in which phase.** The paper switches the model by movement phase but "
-        "prints no map; each rotor gets the model whose Table 4 speed is nearest its trim speed "
-        f"(tables below): models {', '.join(map(str, chosen))} are used, "
-        f"{', '.join(map(str, unused)) or 'none'} never. *What it changes:* with the `interpolated` rule "
-        f"(K and a linear in speed) instead, the hover recovery settles in {_settle3(interpolated)} s "
-        f"instead of {_settle3(hr)} s (roll differs by up to {_diff(interpolated, hr, 'body.phi'):.2e} rad)."
-    )
+    d["models"] = {
+        "chosen": ", ".join(map(str, chosen)),
+        "unused": ", ".join(str(k) for k in range(1, len(params.models) + 1) if k not in chosen) or "none",
+        "settle": _settle3(interpolated),
+        "phi": _diff(interpolated, hr, "body.phi"),
+    }
     y = cases["phase-y-translation"].columns
-    items.append(
-        "**Sign of the y translation.** With Eq. 15 a positive roll tilts the thrust towards -y; Table 1 "
-        "pairs phi = 0.087 rad with ydot = +0.45 m/s. `phase-y-translation` keeps the paper's phi: "
-        f"vy({y['time'][-1]:g} s) = {y['body.vy'][-1]:.3f} m/s."
-    )
+    d["y"] = {"end": y["time"][-1], "vy": y["body.vy"][-1]}
     fall = cases["free-fall"].columns
-    items.append(
-        "**No ground** (as in the paper's test one): the body falls through z = 0; "
-        f"z({fall['time'][-1]:g} s) = {fall['body.z'][-1]:.2f} m, vz = {fall['body.vz'][-1]:.3f} m/s "
-        f"(terminal speed -m g / t_ad = {-params.m * params.g / params.t_ad:.3f} m/s). "
-        "`body.ground = true` adds an inelastic floor."
-    )
+    d["fall"] = {
+        "end": fall["time"][-1],
+        "z": fall["body.z"][-1],
+        "vz": fall["body.vz"][-1],
+        "terminal": -params.m * params.g / params.t_ad,
+    }
     trim8 = trim_table(params)[phases.HOVER - 1]
     model = params.models[trim8.models[0] - 1]
-    items.append(
-        "**Rotor speeds in rad/s.** With Table 5's K/a "
-        f"= {model.K / model.a:.1f} rad/s per V (model {trim8.models[0]}), hover "
-        f"({trim8.w[0]:.2f} rad/s = {trim8.w[0] / RPM:.1f} rpm) needs {trim8.V[0]:.2f} V of the "
-        f"{params.V_max:g} V supply; with the speeds read as rpm it would need "
-        f"{trim8.w[0] / RPM * model.a / model.K:.1f} V."
-    )
-    steepest = max(float(np.max(np.abs(c.columns["body.theta"]))) for c in cases.values())
-    items.append(
-        "**Attitude as a unit quaternion**, Euler angles as outputs (Eq. 22 is singular at "
-        "theta = +-90 deg). *What it changes:* nothing here: the largest |theta| of all the runs of "
-        f"this report is {steepest:.3f} rad."
-    )
-    items.append(
-        f"**g = {params.g:g} m/s^2** (the paper gives none) and the units of t_ad (kg/s), r_ad (N m s) and "
-        "d (N m s^2) as dimensional analysis requires: the paper's values are used as printed."
-    )
-    items.append(
-        '**Trim equations.** Table 1 gives the conditions; "rotation at 0.087 rad/s" is read as a rate held '
-        "against the rotational drag, and a translation balances the weight with the tilted thrust only "
-        "(docs/model.md). The resulting speeds are in the trim table; the phase scenarios above start there."
-    )
-    return "\n".join(f"{k}. {text}" for k, text in enumerate(items, start=1))
+    d["speeds"] = {
+        "K_over_a": model.K / model.a,
+        "model": trim8.models[0],
+        "w": trim8.w[0],
+        "rpm": trim8.w[0] / RPM,
+        "V": trim8.V[0],
+        "V_max": params.V_max,
+        "V_rpm": trim8.w[0] / RPM * model.a / model.K,
+    }
+    d["steepest"] = max(float(np.max(np.abs(c.columns["body.theta"]))) for c in cases.values())
+    d["g"] = params.g
+    return d
 
 
 # ---------------------------------------------------------------- convergence
@@ -384,14 +358,13 @@ def _orders(values) -> str:
     return ", ".join("-" if o is None else f"{o:.3f}" for o in values)
 
 
-def order_notes(v: Verification, fine: Verification, coarse: Run, fast: float) -> str:
-    """What the convergence tables show, with the numbers that explain it."""
+def notes_view(v: Verification, fine: Verification, coarse: Run, fast: float) -> dict:
+    """The numbers that explain the convergence tables: the fast mode [1/s] and h times it, the
+    runs that leave the reference, one such run's end, and the fitted orders below 1."""
     c, r = coarse.columns, reference_for(coarse.prepared, coarse.columns["time"])
     last = c["time"] >= c["time"][-1] - 1.0
     volts = np.concatenate([c[f"controller.V{i}"][last] for i in range(1, 5)])
-    products = ", ".join(f"{h * 1e3:g} ms: {h * abs(fast):.2f}" for h in v.steps)
     off = {m: [f"{h * 1e3:g}" for h, ok in zip(v.steps, v.ends_on_reference(m)) if not ok] for m in v.masters}
-    listing = "; ".join(f"{m} at {', '.join(hs)} ms" for m, hs in off.items() if hs) or "none"
     below = [
         (m, g, orders)
         for m in v.masters
@@ -404,25 +377,21 @@ def order_notes(v: Verification, fine: Verification, coarse: Run, fast: float) -
         f"at {fine_steps} ms {_orders(fine.orders(m)[g]['successive'][1:])}"
         for m, g, o in below
     )
-    return "\n".join(
-        [
-            f"- The closed loop has a fast mode at {fast:.1f} 1/s (rotor reaction times the yaw derivative "
-            f"gain, see deviation 4). h times it is {products}: the larger steps do not resolve it, and the "
-            "estimates are still on their way to the asymptotic order 1 of a zero-order-hold coupling.",
-            "- The last column is the rotor-speed error at the stop time. A run that follows the reference "
-            f"ends within {END_TOLERANCE:g} rad/s of it; the runs that do not: {listing}. "
-            f"For one, {coarse.prepared.master} at {coarse.prepared.step * 1e3:g} ms: z ends "
-            f"{c['body.z'][-1]:.3f} m instead of {r['body.z'][-1]:.3f} m, and over the last second the "
-            f"voltages span {volts.min():.2f}..{volts.max():.2f} V where the reference holds "
-            f"{float(r['controller.V1'][-1]):.2f} V: a limit cycle, no small perturbation of the reference. "
-            'Such rows inflate the order fitted over all steps; "fitted, ended" fits only the runs that '
-            "end on the reference.",
-            "- Fitted orders (runs that end on the reference) below 1: "
-            + (lows or "none")
-            + f" (finer steps over 0..{fine.stop:g} s, tables below). An error C h (1 - a h) with a > 0 "
-            "gives estimates below 1 that approach it as h falls.",
-        ]
-    )
+    return {
+        "fast": fast,
+        "products": ", ".join(f"{h * 1e3:g} ms: {h * abs(fast):.2f}" for h in v.steps),
+        "end_tolerance": END_TOLERANCE,
+        "off": "; ".join(f"{m} at {', '.join(hs)} ms" for m, hs in off.items() if hs) or "none",
+        "master": coarse.prepared.master,
+        "step_ms": coarse.prepared.step * 1e3,
+        "z": c["body.z"][-1],
+        "z_reference": r["body.z"][-1],
+        "V_min": volts.min(),
+        "V_max": volts.max(),
+        "V_reference": float(r["controller.V1"][-1]),
+        "lows": lows or "none",
+        "fine_stop": fine.stop,
+    }
 
 
 #: The paper's open-loop tests with a coupling error (free fall and the trimmed phases have none).
@@ -446,40 +415,16 @@ def open_loop_table(held: dict[str, Verification], ramps: dict[str, Verification
     return markdown_table(header, rows)
 
 
-def coupling_section(ramps: Verification, held: dict, open_ramps: dict) -> list[str]:
-    """The derivative coupling (`--coupling derivatives`) against the reference."""
-    parts = [
-        "### The derivative coupling",
-        "",
-        "The same study with `--coupling derivatives` (docs/orchestrator.md, couplings): every "
-        "connection between instances that both support it passes a value and its rate "
-        f"(`quadcosim verify hover-recovery --coupling derivatives`), 0..{ramps.stop:g} s:",
-        "",
-    ]
-    for master in ramps.masters:
-        parts += [f"{master}, derivatives:", "", convergence_table(ramps, master), ""]
-    steps = ", ".join(f"{h * 1e3:g}" for h in STEPS)
-    parts += [
-        f"The paper's open-loop tests with a coupling error, {MASTER}, the order fitted over {steps} ms "
-        "(free fall and the trimmed phases co-simulate to the reference within 2e-7 at every step under "
-        "either coupling: they have no coupling error to converge):",
-        "",
-        open_loop_table(held, open_ramps),
-        "",
-    ]
-    return parts
-
-
 # ---------------------------------------------------------------- the report
 
 
-def build_report(out: Path, log: Callable[[str], None] = lambda line: None) -> str:
-    """Run everything, write the figures into `out`, return the markdown (figures linked as out.name/)."""
+def report_view(out: Path, log: Callable[[str], None] = lambda line: None) -> dict:
+    """Run everything, write the figures into `out`, and return what the template needs: tables as
+    markdown, numbers in SI units (steps in ms where the name says so)."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     for old in out.glob("*.png"):
         old.unlink()
-    figures = out.name
     params = load_parameters()
     checked = load_system(RunOptions(), QUADROTOR)
     cases: dict[str, Case] = {}
@@ -527,88 +472,39 @@ def build_report(out: Path, log: Callable[[str], None] = lambda line: None) -> s
             ],
         ],
     )
-    parts = [
-        "# Reproduction of the paper",
-        "",
-        "Norouzi Ghazbi, Akbari and Gharib, *Quadrotor: full dynamic modeling, nonlinear simulation and "
-        "control of attitudes*, reproduced by the co-simulation of this project's three FMUs. Generated "
-        "by `quadcosim report` (quadcosim/verification/report.py) from scratch; every number below comes out of "
-        "a run made by it, nothing is tuned towards the paper. The co-simulation uses the built FMUs with "
-        f"the {MASTER} master at each scenario's step; the reference is the same closed loop as one ODE, "
-        "solved by scipy DOP853 (rtol 1e-10) without FMI (quadcosim/verification/reference.py). In the figures the "
-        "reference is the thin black dashed line over each co-simulated curve.",
-        "",
-        "## Summary",
-        "",
-        summary,
-        "",
-        "## The paper's tests",
-        "",
-    ]
-    parts += [case_section(cases[name], heading, figures) for name, heading in PAPER_TESTS]
-    parts += [
-        "## Hover recovery: settling times",
-        "",
-        "Released at z = 1 m tilted 10 deg about all three axes, rotors at the hover trim, PD on. The "
-        "settling time is the time after which the angle stays within 2 % (5 %) of its initial offset "
-        "around its final value (orchestrator.checks.settling_time).",
-        "",
-        settling_section(hr),
-        "",
-        "## Gyroscopic torque of test five",
-        "",
-        gyro_section(cases["gyroscopic"], params),
-        "",
-        "## Movement phases",
-        "",
-        "Each scenario starts at its phase's trim (the trim table below) and must hold that phase's motion.",
-        "",
-        phase_table(cases),
-        "",
-    ]
-    parts += [case_section(cases[name], name, figures) for name in PHASE_SCENARIOS]
-    parts += [
-        "## Trims next to Table 4",
-        "",
-        trim_section(params),
-        "",
-        "## Deviations from the paper and what each changes",
-        "",
-        "Every place where the model departs from the paper's letter (docs/model.md), with its effect "
-        "measured on the reference solution (the paper's letter restored one item at a time, "
-        "quadcosim/verification/paper_letter.py) or on the runs above.",
-        "",
-        deviations_section(cases, ref, params),
-        "",
-        "## Co-simulation error",
-        "",
-        f"Maximum error against the reference, every scenario with the {MASTER} master at its own step:",
-        "",
-        scenario_error_table(cases),
-        "",
-        f"### Convergence: hover recovery, 0..{v.stop:g} s",
-        "",
-        f"Maximum error of each state at h = {v.step * 1e3:g} ms (`quadcosim verify hover-recovery`):",
-        "",
-        error_table(v),
-        "",
-    ]
-    for master in v.masters:
-        parts += [
-            f"{master}, maximum error of each group and the observed order:",
-            "",
-            convergence_table(v, master),
-            "",
-        ]
-    parts += [order_notes(v, fine, coarse, fast), ""]
-    for master in fine.masters:
-        parts += [f"{master} at finer steps, 0..{fine.stop:g} s:", "", convergence_table(fine, master), ""]
-    parts += [
-        f"![error against time]({figures}/hover-recovery-verify.png)",
-        "",
-    ]
-    parts += coupling_section(ramps, held, open_ramps)
-    return "\n".join(parts)
+    return {
+        "master": MASTER,
+        "figures": out.name,
+        "summary": summary,
+        "paper_tests": [(case_view(cases[name]), heading) for name, heading in PAPER_TESTS],
+        "settling": settling_section(hr),
+        "gyro": gyro_view(cases["gyroscopic"], params),
+        "phase_table": phase_table(cases),
+        "phases": [case_view(cases[name]) for name in PHASE_SCENARIOS],
+        "trims": trim_section(params),
+        "deviations": deviations_view(cases, ref, params),
+        "scenario_errors": scenario_error_table(cases),
+        "v": {"stop": v.stop, "step_ms": v.step * 1e3, "errors": error_table(v)},
+        "convergence": [(m, convergence_table(v, m)) for m in v.masters],
+        "notes": notes_view(v, fine, coarse, fast),
+        "fine": {"stop": fine.stop, "tables": [(m, convergence_table(fine, m)) for m in fine.masters]},
+        "ramps": {"stop": ramps.stop, "tables": [(m, convergence_table(ramps, m)) for m in ramps.masters]},
+        "open_loop": {
+            "steps": ", ".join(f"{h * 1e3:g}" for h in STEPS),
+            "table": open_loop_table(held, open_ramps),
+        },
+    }
+
+
+def render_report(view: dict) -> str:
+    """The markdown of quadcosim/verification/templates/reproduction.md.j2 with `report_view`'s
+    values."""
+    return _templates().get_template("reproduction.md.j2").render(view)
+
+
+def build_report(out: Path, log: Callable[[str], None] = lambda line: None) -> str:
+    """Run everything, write the figures into `out`, return the markdown (figures linked as out.name/)."""
+    return render_report(report_view(out, log))
 
 
 def write_report(out: Path, log: Callable[[str], None] = lambda line: None) -> Path:

@@ -31,6 +31,7 @@ PACKAGE_DATA = (
     "quadcosim/quadrotor/scenarios/*.toml",
     "quadcosim/fmus/native/*.c",
     "quadcosim/interop/c_host/*.c",
+    "quadcosim/verification/templates/*.j2",
 )
 HOVER = ["run", "hover", "--stop", "0.2"]
 
