@@ -16,7 +16,7 @@ Columns, in order; every name is unique and has no spaces:
   error                    why the run failed (empty when it is complete)
 
 A run is identified by its parameter values as written: floats by their shortest exact repr.
-The CSV is the record; the Parquet file (when pyarrow is installed) is written from it, typed.
+The CSV is the record; the Parquet file is written from it, typed.
 """
 
 from __future__ import annotations
@@ -151,7 +151,7 @@ class Table:
             self._file = self._writer = None
 
     def write(self, rows: list[dict]) -> list[Path]:
-        """Replace the table by `rows` in this order; also as Parquet when pyarrow is installed."""
+        """Replace the table by `rows` in this order, as CSV and as Parquet; returns both paths."""
         self.close()
         self.path.parent.mkdir(parents=True, exist_ok=True)
         staging = self.path.with_name(f".{self.path.name}.tmp")
@@ -160,20 +160,15 @@ class Table:
             writer.writerow(self.kinds)
             writer.writerows([format_value(row.get(name)) for name in self.kinds] for row in rows)
         os.replace(staging, self.path)
-        written = [self.path]
-        parquet = write_parquet(self.path.with_suffix(".parquet"), rows, self.kinds)
-        if parquet is not None:
-            written.append(parquet)
-        return written
+        return [self.path, write_parquet(self.path.with_suffix(".parquet"), rows, self.kinds)]
 
 
-def write_parquet(path: Path, rows: list[dict], kinds: dict[str, str]) -> Path | None:
-    """The rows as a typed Parquet file; None (nothing written) without pyarrow."""
-    try:
-        import pyarrow as pa
-        import pyarrow.parquet as pq
-    except ImportError:
-        return None
+def write_parquet(path: Path, rows: list[dict], kinds: dict[str, str]) -> Path:
+    """The rows as a typed Parquet file at `path` (`kinds`: column -> float, int, bool or str);
+    returns `path`."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
     types = {"float": pa.float64(), "int": pa.int64(), "bool": pa.bool_(), "str": pa.string()}
     schema = pa.schema([(name, types[kind]) for name, kind in kinds.items()])
     table = pa.Table.from_pydict({name: [row.get(name) for row in rows] for name in kinds}, schema=schema)

@@ -2,6 +2,7 @@
 
 import math
 
+import pyarrow.parquet as pq
 import pytest
 
 from quadcosim.orchestrator.errors import UserError
@@ -144,11 +145,8 @@ def test_table_append_read_and_rewrite(tmp_path):
     assert [layout.key(r) for r in back] == [("0.1", "2"), ("0.2", "1")]
     files = table.write(back[::-1])
     assert [r["run"] for r in table.read()] == [0, 1]
-    if len(files) == 2:  # pyarrow is installed
-        import pyarrow.parquet as pq
-
-        parquet = pq.read_table(files[1]).to_pylist()
-        assert parquet == table.read()
+    assert files == [table.path, table.path.with_suffix(".parquet")]
+    assert pq.read_table(files[1]).to_pylist() == table.read()
 
 
 def test_table_of_another_sweep_is_refused(tmp_path):

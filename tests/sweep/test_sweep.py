@@ -11,6 +11,7 @@ import sys
 import time
 from pathlib import Path
 
+import pyarrow.parquet as pq
 import pytest
 
 from quadcosim.api import load_scenario
@@ -132,7 +133,6 @@ def test_grid_on_local_processes_is_the_table_of_nine_separate_runs(scenario_fil
 
 
 def test_parquet_holds_the_csv_typed(local_grid):
-    pq = pytest.importorskip("pyarrow.parquet")
     out, summary = local_grid
     assert pq.read_table(out / "roll-sweep.parquet").to_pylist() == summary.rows
 
