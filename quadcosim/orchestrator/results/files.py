@@ -61,7 +61,8 @@ def write_csv(result: Result, path: Path) -> Path:
 
 
 def _write_rows(result: Result, f: io.BufferedWriter) -> None:
-    """The header (UTF-8), then the rows by pyarrow's CSV writer."""
+    """The header (UTF-8), then the rows by pyarrow's CSV writer (imported here: its 30 ms are
+    paid by the processes that write a CSV only)."""
     import pyarrow as pa
     import pyarrow.csv as pa_csv
 
