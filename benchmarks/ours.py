@@ -8,7 +8,8 @@ from time import perf_counter, process_time
 
 from quadcosim.orchestrator.engine.kernel import ENVIRONMENT_VARIABLE as KERNEL_VARIABLE
 from quadcosim.orchestrator.results.result import Result
-from quadcosim.orchestrator.runs.run import Prepared, execute
+from quadcosim.orchestrator.runs.prepare import Prepared
+from quadcosim.orchestrator.runs.run import execute
 
 from .workload import prepared
 

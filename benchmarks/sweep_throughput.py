@@ -29,7 +29,8 @@ import time
 from dataclasses import replace
 from pathlib import Path
 
-from quadcosim.orchestrator.runs.run import RunOptions, execute, load_system, prepare
+from quadcosim.orchestrator.runs.prepare import RunOptions, load_system, prepare
+from quadcosim.orchestrator.runs.run import execute
 from quadcosim.orchestrator.runs.scenario import load_scenario
 from quadcosim.quadrotor import QUADROTOR
 from quadcosim.quadrotor.system import ATTITUDE

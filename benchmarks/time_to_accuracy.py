@@ -27,7 +27,7 @@ if __package__ in (None, ""):  # run as a script: make the repository importable
     sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
     __package__ = "benchmarks"
 
-from quadcosim.orchestrator.runs.run import RunOptions, prepare  # noqa: E402
+from quadcosim.orchestrator.runs.prepare import RunOptions, prepare  # noqa: E402
 from quadcosim.orchestrator.runs.scenario import load_scenario  # noqa: E402
 from quadcosim.quadrotor import QUADROTOR  # noqa: E402
 from quadcosim.verification.verify import reference_for  # noqa: E402

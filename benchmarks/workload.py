@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from quadcosim.orchestrator.runs.run import Prepared, RunOptions, prepare
+from quadcosim.orchestrator.runs.prepare import Prepared, RunOptions, prepare
 from quadcosim.orchestrator.runs.scenario import load_scenario
 from quadcosim.quadrotor import QUADROTOR
 

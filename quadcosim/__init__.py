@@ -4,10 +4,10 @@
     result = quadcosim.run("hover-recovery", stop=2.0)   # a Result, in memory
     result["body.phi"], result.time, result.checks
 
-`run`, `scenarios`, `load_scenario`, `load_system`, `Simulation`, `Result`, `UserError` and
-`RunError` are documented in docs/python-api.md. They, and `__version__` (importlib.metadata
-alone takes 20 ms), are looked up on first use, so that `import quadcosim` and the command line
-start fast.
+`run`, `scenarios`, `load_scenario`, `load_system`, `Simulation`, `Result`, `UserError`,
+`RunError` and `QuadcosimWarning` are documented in docs/python-api.md. They, and `__version__`
+(importlib.metadata alone takes 20 ms), are looked up on first use, so that `import quadcosim`
+and the command line start fast.
 """
 
 _API = {
@@ -19,6 +19,7 @@ _API = {
     "Result": "quadcosim.orchestrator.results.result",
     "UserError": "quadcosim.orchestrator.errors",
     "RunError": "quadcosim.orchestrator.errors",
+    "QuadcosimWarning": "quadcosim.orchestrator.errors",
 }
 __all__ = ["__version__", *_API]
 

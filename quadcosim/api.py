@@ -5,21 +5,22 @@
     r["body.phi"], r.time, r.units["body.phi"], r.checks, r.passed
     r.to_pandas(); r.plot(); r.save("out/")
 
-Nothing is written unless asked. Names are those of the command line (docs/python-api.md).
+Nothing is written unless asked. Names are those of the command line, and a mistake names the
+keyword and its value, `coupling='derivatives'` (docs/python-api.md).
 """
 
 from __future__ import annotations
 
-import dataclasses
+import inspect
 from collections.abc import Callable
 from pathlib import Path
 
 from .orchestrator.errors import UserError
 from .orchestrator.results.result import Result
 from .orchestrator.runs import simulation
-from .orchestrator.runs.run import RunOptions, prepare
+from .orchestrator.runs.prepare import Prepared, RunOptions, prepare
+from .orchestrator.runs.prepare import load_system as _load_system
 from .orchestrator.runs.run import execute as _execute
-from .orchestrator.runs.run import load_system as _load_system
 from .orchestrator.runs.scenario import Scenario
 from .orchestrator.runs.scenario import load_scenario as _load_scenario
 from .orchestrator.runs.single import fmu_run
@@ -78,23 +79,25 @@ def run(
     an incomplete Result.
     """
     options = _options(
-        stop, step, master, set, replace, system, multiples, progress, record, output_interval, real_time,
-        coupling,
+        stop=stop,
+        step=step,
+        master=master,
+        set=set,
+        replace=replace,
+        system=system,
+        multiples=multiples,
+        record=record,
+        output_interval=output_interval,
+        real_time=real_time,
+        coupling=coupling,
+        estimate_error=estimate_error,
+        progress=progress,
     )
-    options = dataclasses.replace(options, estimate_error=estimate_error)
-    if fmu is not None:
-        if scenario is not None or system is not None or replace:
-            raise UserError("run(fmu=...): the FMU runs alone, without a scenario, system or replace")
-        one, scenario = fmu_run(fmu)
-        return _execute(prepare(scenario, options, check_system(one)))
-    if scenario is None:
-        raise UserError("run(): give a scenario, or fmu=FILE.fmu")
-    if not isinstance(scenario, Scenario):
-        scenario = load_scenario(scenario)
-    return _execute(prepare(scenario, options, None, QUADROTOR))
+    return _execute(_prepared(scenario, fmu, options))
 
 
 def _options(
+    *,
     stop=None,
     step=None,
     master=None,
@@ -102,13 +105,14 @@ def _options(
     replace=None,
     system=None,
     multiples=None,
-    progress=None,
     record=(),
     output_interval=None,
     real_time=None,
     coupling="constant",
+    estimate_error=False,
+    progress=None,
 ) -> RunOptions:
-    """The RunOptions of `run`'s keywords."""
+    """The RunOptions of `run`'s keywords (those but `scenario` and `fmu`)."""
     return RunOptions(
         step=step,
         stop=stop,
@@ -122,7 +126,26 @@ def _options(
         output_interval=output_interval,
         real_time=real_time,
         coupling=coupling,
+        estimate_error=estimate_error,
     )
+
+
+def _prepared(
+    scenario: str | Path | Scenario | None, fmu: str | Path | None, options: RunOptions
+) -> Prepared:
+    """The prepared run of `run`'s scenario, or of its `fmu` alone; UserError for neither."""
+    if fmu is not None:
+        if scenario is not None or options.system is not None or options.replace:
+            raise UserError(
+                "run(fmu=...): the FMU runs alone, without a scenario, system or replace", "fmu", fmu
+            )
+        one, scenario = fmu_run(fmu)
+        return prepare(scenario, options, check_system(one))
+    if scenario is None:
+        raise UserError("run(): give a scenario, or fmu=FILE.fmu")
+    if not isinstance(scenario, Scenario):
+        scenario = load_scenario(scenario)
+    return prepare(scenario, options, None, QUADROTOR)
 
 
 class Simulation(simulation.Simulation):
@@ -136,24 +159,25 @@ class Simulation(simulation.Simulation):
         super().__init__(system, **options)
 
     @classmethod
-    def from_scenario(cls, scenario: str | Path | Scenario, **keywords) -> Simulation:
-        """A scenario made ready to step by hand: its system, start values (trim included),
-        master, step, stop time, step multiples and events. `keywords` are those of `run` but
-        `progress`; the scenario's checks are not judged (`quadcosim.run` does that)."""
-        if not isinstance(scenario, Scenario):
-            scenario = load_scenario(scenario)
-        p = prepare(scenario, _options(**keywords), None, QUADROTOR)
-        return cls(
-            p.checked,
-            master=p.master,
-            step=p.step,
-            start=scenario.start_time,
-            stop=p.stop,
-            start_values={str(end): value for end, value in p.start_values.items()},
-            multiples=p.multiples,
-            events=p.events,
-            rtol=scenario.rtol,
-            atol=scenario.atol,
-            name=scenario.name,
-            coupling=p.coupling,
-        )
+    def from_scenario(cls, scenario: str | Path | Scenario | None = None, **keywords) -> Simulation:
+        """A scenario (or, with `fmu=`, one FMU alone) made ready to step by hand: its system,
+        start values (trim included), master, step, stop time, step multiples and events.
+        `keywords` are those of `quadcosim.run` but `estimate_error` (its second run, at half the
+        step, is run's alone); `progress` is called as `advance` goes. The scenario's checks are
+        not judged (`quadcosim.run` does that)."""
+        known = [name for name in inspect.signature(run).parameters if name != "scenario"]
+        unknown = [name for name in keywords if name not in known]
+        if unknown:
+            raise TypeError(
+                f"Simulation.from_scenario() got an unexpected keyword argument {unknown[0]!r} "
+                f"(it takes those of quadcosim.run: {', '.join(known)})"
+            )
+        if keywords.get("estimate_error"):
+            raise UserError(
+                "Simulation.from_scenario: estimate_error=True compares the run with a second one at "
+                "half its step, which only quadcosim.run makes",
+                "estimate_error",
+                True,
+            )
+        fmu = keywords.pop("fmu", None)
+        return cls.from_prepared(_prepared(scenario, fmu, _options(**keywords)))

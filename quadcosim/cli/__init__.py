@@ -11,9 +11,11 @@ import argparse
 import gc
 import os
 import sys
+import warnings
 
-from ..orchestrator.errors import UserError
+from ..orchestrator.errors import QuadcosimWarning, UserError
 from . import animate, run, sweep, tools, verify
+from .flags import phrased
 from .options import Parser, add_run_options, positive
 
 SCENARIO_HELP = "a built-in scenario (`quadcosim scenarios` lists them) or a scenario file (.toml)"
@@ -150,14 +152,32 @@ def _command(argv: list[str] | None) -> int:
         parser.print_help()
         return 0
     try:
-        return COMMANDS[args.command](args)
+        with warnings.catch_warnings():
+            warnings.simplefilter("default", QuadcosimWarning)  # each one once
+            warnings.showwarning = _show_warning(warnings.showwarning)
+            return COMMANDS[args.command](args)
     except UserError as error:
-        for line in str(error).splitlines() or ["(no message)"]:
+        for line in phrased(str(error)).splitlines() or ["(no message)"]:
             print(f"quadcosim: error: {line}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print("quadcosim: interrupted", file=sys.stderr)
         return 130
+
+
+def _show_warning(other):
+    """A `warnings.showwarning` that prints a QuadcosimWarning as one line on stderr, `warning:
+    ...` in the command line's words, through tqdm so that a progress bar stays whole; `other`
+    shows the rest."""
+
+    def show(message, category, filename, lineno, file=None, line=None):
+        if not issubclass(category, QuadcosimWarning):
+            return other(message, category, filename, lineno, file, line)
+        from tqdm import tqdm
+
+        tqdm.write(f"warning: {phrased(str(message))}", file=sys.stderr)
+
+    return show
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -11,7 +11,7 @@ from typing import TYPE_CHECKING
 from ..orchestrator.errors import UserError
 
 if TYPE_CHECKING:  # imported by run_options: a command that runs nothing need not load the master
-    from ..orchestrator.runs.run import RunOptions
+    from ..orchestrator.runs.prepare import RunOptions
 
 
 class Parser(argparse.ArgumentParser):
@@ -115,7 +115,7 @@ def add_run_options(p: argparse.ArgumentParser) -> None:
 
 def run_options(args, progress=None) -> RunOptions:
     """The RunOptions of the parsed options of `add_run_options`."""
-    from ..orchestrator.runs.run import RunOptions
+    from ..orchestrator.runs.prepare import RunOptions
 
     multiples = {}
     for text in args.multiple:
@@ -132,7 +132,6 @@ def run_options(args, progress=None) -> RunOptions:
         system=Path(args.system) if args.system else None,
         replace=replacements(args),
         overrides=dict(pair(t, "--set") for t in args.set),
-        origin="--set",
         multiples=multiples,
         progress=progress,
         record=tuple(args.record),

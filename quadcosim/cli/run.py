@@ -21,16 +21,6 @@ def cmd_scenarios(args) -> int:
     return 0
 
 
-def _warn(lines) -> None:
-    """Each line on stderr as `warning: ...`, through tqdm so that a progress bar stays whole."""
-    if not lines:
-        return
-    from tqdm import tqdm
-
-    for line in lines:
-        tqdm.write(f"warning: {line}", file=sys.stderr)
-
-
 def _execute(prepared, args):
     """Run a prepared scenario with a progress bar on a terminal; (result, files written)."""
     from ..orchestrator.runs.run import execute
@@ -47,7 +37,7 @@ def _execute(prepared, args):
 
 def cmd_run(args) -> int:
     from ..orchestrator.results.report import describe
-    from ..orchestrator.runs.run import prepare
+    from ..orchestrator.runs.prepare import prepare
     from ..orchestrator.runs.single import fmu_run
     from ..orchestrator.systems.system import check_system
 
@@ -61,7 +51,6 @@ def cmd_run(args) -> int:
     else:
         scenario = load_scenario(args.scenario, QUADROTOR)
         prepared = prepare(scenario, run_options(args), None, QUADROTOR)
-    _warn(prepared.warnings)
     out_folder(args.out)
     result, files = _execute(prepared, args)
     if args.view3d and len(result.time):  # --3d
@@ -85,13 +74,12 @@ def _interrupted(result, files) -> int:
 
 def cmd_check(args) -> int:
     from ..orchestrator.results.report import table
-    from ..orchestrator.runs.run import load_system, prepare
+    from ..orchestrator.runs.prepare import load_system, prepare
 
     options = run_options(args)
     checked = load_system(options, QUADROTOR)
     scenarios = [load_scenario(name, QUADROTOR) for name in QUADROTOR.scenarios()]
-    prepared = [prepare(scenario, options, checked, QUADROTOR) for scenario in scenarios]
-    _warn(dict.fromkeys(line for p in prepared for line in p.warnings))  # each once
+    prepared = [prepare(scenario, options, checked, QUADROTOR) for scenario in scenarios]  # warns each once
     out_folder(args.out)
     results = []
     for p in prepared:

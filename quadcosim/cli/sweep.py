@@ -10,6 +10,7 @@ import argparse
 from pathlib import Path
 
 from ..orchestrator.errors import UserError
+from .flags import FLAGS
 from .options import add_run_options, run_options
 
 #: Failed runs listed after the summary, at most.
@@ -96,10 +97,10 @@ def cmd_sweep(args) -> int:
     from ..sweep.params import parse_param
     from ..sweep.runner import SweepOptions, run_sweep
 
-    given = {"--tls-ca-file": args.tls_ca_file, "--tls-cert": args.tls_cert, "--tls-key": args.tls_key}
+    given = {"tls_ca_file": args.tls_ca_file, "tls_cert": args.tls_cert, "tls_key": args.tls_key}
     config = tls.client_config(given)
     if config and not (args.scheduler or "").startswith("tls://"):
-        options = ", ".join(option for option, value in given.items() if value)
+        options = ", ".join(FLAGS[option] for option, value in given.items() if value)
         raise UserError(f"{options}: for a --scheduler tls://HOST:PORT only")
 
     sweep = SweepOptions(

@@ -32,7 +32,7 @@ def cmd_export_ssp(args) -> int:
     import sys
     import zipfile
 
-    from ..orchestrator.runs.run import RunOptions, load_system, prepare
+    from ..orchestrator.runs.prepare import RunOptions, load_system, prepare
     from ..orchestrator.runs.scenario import load_scenario
     from ..orchestrator.systems.ssp import Experiment, read_experiment, write_ssp
     from ..orchestrator.systems.system import check_system, check_values
@@ -44,7 +44,6 @@ def cmd_export_ssp(args) -> int:
         system=Path(args.system) if args.system else None,
         replace=replacements(args),
         overrides=dict(pair(t, "--set") for t in args.set),
-        origin="--set",
     )
     if args.scenario:
         prepared = prepare(load_scenario(args.scenario, QUADROTOR), options, library=QUADROTOR)
@@ -104,7 +103,7 @@ def cmd_export_toml(args) -> int:
     import shutil
 
     from ..cache import cache_dir
-    from ..orchestrator.runs.run import RunOptions, load_system
+    from ..orchestrator.runs.prepare import RunOptions, load_system
     from ..orchestrator.systems.system_file import write_system
     from ..quadrotor import QUADROTOR
 

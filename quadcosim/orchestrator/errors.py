@@ -1,14 +1,39 @@
-"""The two kinds of failure the orchestrator reports, each as one line that names what is wrong."""
+"""The two kinds of failure the orchestrator reports, each as one line that names what is wrong,
+and the category of its warnings.
+
+A message names an option by its Python API name and value, `coupling='derivatives'` (`named`
+writes it so); the error carries them as data, `option` and `value`. Only the command line
+(quadcosim/cli/flags.py) phrases them as its flags, `--coupling derivatives`.
+"""
 
 import math
 
 
 class UserError(ValueError):
-    """A mistake in what the user gave (file, name, value, wiring): the CLI exits 2 with the message."""
+    """A mistake in what the user gave (file, name, value, wiring): the CLI exits 2 with the message.
+
+    `option`, `value`: the option of the API at fault and the value it was given (None: the
+    mistake is in no one option, or the message names none)."""
+
+    def __init__(self, message: str, option: str | None = None, value: object = None):
+        super().__init__(message)
+        self.option, self.value = option, value
 
 
 class RunError(RuntimeError):
     """A run that failed after it started (an FMU answered Discard, Error or Fatal): exit 1."""
+
+
+class QuadcosimWarning(UserWarning):
+    """Something a run does that the user may not expect, but can run with (an input nothing
+    sets, a preset's value an FMU does not declare): issued by `warnings.warn` and kept in the
+    Result's `warnings`."""
+
+
+def named(option: str, *values: object) -> str:
+    """How a message names an API option with its value, or its choices: `named("master",
+    "gauss-seidel", "jacobi")` is `master='gauss-seidel' or 'jacobi'` (a path as its text)."""
+    return f"{option}=" + " or ".join(repr(str(v) if hasattr(v, "__fspath__") else v) for v in values)
 
 
 def finite_number(text: str, label: str) -> float:

@@ -11,7 +11,7 @@ import multiprocessing
 from collections.abc import Iterable, Iterator
 from concurrent.futures import ProcessPoolExecutor, as_completed
 
-from quadcosim.orchestrator.errors import UserError
+from quadcosim.orchestrator.errors import UserError, named
 
 from . import tls, worker
 from .worker import Job
@@ -55,13 +55,19 @@ def dask(job: Job, runs: Runs, address: str) -> Iterator[dict]:
     try:
         from distributed import Client, KilledWorker, as_completed
     except ImportError:
-        raise UserError("--scheduler needs dask.distributed: pip install 'quadcosim[dask]'") from None
+        raise UserError(
+            f"{named('scheduler', address)} needs dask.distributed: pip install 'quadcosim[dask]'",
+            "scheduler",
+            address,
+        ) from None
     security = tls.security(address)
     try:
         client = Client(address, timeout="20s", security=security)
     except (OSError, TimeoutError, ValueError) as error:  # ssl.SSLError is an OSError
         message = " ".join(str(error).split()) or type(error).__name__
-        raise UserError(f"--scheduler {address}: cannot reach the scheduler: {message}") from None
+        raise UserError(
+            f"{named('scheduler', address)}: cannot reach the scheduler: {message}", "scheduler", address
+        ) from None
     with client:
         futures = {
             client.submit(worker.run, job, index, values, key=f"quadcosim-{job.token}-{index}", pure=False): (

@@ -18,7 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from quadcosim.orchestrator.errors import UserError, finite_number
+from quadcosim.orchestrator.errors import UserError, finite_number, named
 
 RANDOM = ("uniform", "normal")
 
@@ -47,24 +47,24 @@ def parse_param(text: str) -> Parameter:
     """A Parameter from `INSTANCE.VAR=SPEC`; UserError naming the option and what is wrong."""
     name, eq, spec = text.partition("=")
     name, spec = name.strip(), spec.strip()
-    where = f"--param {text}"
+    where = named("param", text)
     if not eq or not name or not spec:
-        raise UserError(f"{where}: expected INSTANCE.VAR=SPEC (e.g. controller.Kp1=0.2:0.6:9)")
+        raise UserError(f"{where}: expected INSTANCE.VAR=SPEC (e.g. controller.Kp1=0.2:0.6:9)", "param", text)
     parts = [p.strip() for p in spec.split(":")]
     if parts[0] in RANDOM:
         if len(parts) != 3:
             form = "LOW:HIGH" if parts[0] == "uniform" else "MEAN:STD"
-            raise UserError(f"{where}: expected {parts[0]}:{form}")
+            raise UserError(f"{where}: expected {parts[0]}:{form}", "param", text)
         a, b = (finite_number(p, f"{where}: {w}") for p, w in zip(parts[1:], ("first value", "second value")))
         if parts[0] == "uniform" and not a < b:
-            raise UserError(f"{where}: uniform needs LOW < HIGH")
+            raise UserError(f"{where}: uniform needs LOW < HIGH", "param", text)
         if parts[0] == "normal" and not b > 0:
-            raise UserError(f"{where}: normal needs a standard deviation > 0")
+            raise UserError(f"{where}: normal needs a standard deviation > 0", "param", text)
         return Parameter(name, parts[0], a=a, b=b)
     if len(parts) == 3:
         start, stop = finite_number(parts[0], f"{where}: START"), finite_number(parts[1], f"{where}: STOP")
         if not parts[2].isdigit() or int(parts[2]) < 1:
-            raise UserError(f"{where}: COUNT {parts[2]!r} must be a whole number >= 1")
+            raise UserError(f"{where}: COUNT {parts[2]!r} must be a whole number >= 1", "param", text)
         # 12 digits: 0.45, not linspace's 0.44999999999999996
         grid = [float(f"{x:.12g}") for x in np.linspace(start, stop, int(parts[2]))]
         if all(x.is_integer() for x in grid):  # whole numbers also suit Integer variables
@@ -76,7 +76,7 @@ def parse_param(text: str) -> Parameter:
         )
     values = tuple(v.strip() for v in spec.split(","))
     if not all(values):
-        raise UserError(f"{where}: empty value in the list")
+        raise UserError(f"{where}: empty value in the list", "param", text)
     return Parameter(name, "list", values)
 
 
@@ -85,15 +85,20 @@ def plan(parameters: list[Parameter], samples: int | None = None, seed: int = 0)
     names = [p.name for p in parameters]
     for name in names:
         if names.count(name) > 1:
-            raise UserError(f"--param {name}: given twice")
+            raise UserError(f"{named('param', name)}: given twice", "param", name)
     fixed = [p for p in parameters if not p.random]
     random = [p for p in parameters if p.random]
     if random and samples is None:
-        raise UserError(f"--param {random[0].name}={random[0].kind}:...: random parameters need --samples N")
+        given = f"{random[0].name}={random[0].kind}:..."
+        raise UserError(f"{named('param', given)}: random parameters need samples=N", "samples")
     if samples is not None and not random:
-        raise UserError("--samples needs a random parameter (uniform:LOW:HIGH or normal:MEAN:STD)")
+        raise UserError(
+            f"{named('samples', samples)} needs a random parameter (uniform:LOW:HIGH or normal:MEAN:STD)",
+            "samples",
+            samples,
+        )
     if samples is not None and samples < 1:
-        raise UserError(f"--samples {samples}: must be >= 1")
+        raise UserError(f"{named('samples', samples)}: must be >= 1", "samples", samples)
     rng = np.random.default_rng(seed)
     draws = {p.name: p.draw(rng, samples) for p in random}
     combos = itertools.product(*(p.values for p in fixed))

@@ -1,7 +1,7 @@
 """A sweep from start to end: plan the runs, check them, skip those already in the table, run the
 rest on a backend, append each row as it comes, then write the table in plan order and the figure.
 
-Every user mistake (a bad --param, an unknown variable, a value of the wrong type, a table made by
+Every user mistake (a bad parameter, an unknown variable, a value of the wrong type, a table made by
 another sweep) is a UserError before any run starts. A run that fails is a row like any other.
 """
 
@@ -14,10 +14,10 @@ import uuid
 from dataclasses import dataclass
 from pathlib import Path
 
-from quadcosim.orchestrator.errors import UserError
+from quadcosim.orchestrator.errors import UserError, named
 from quadcosim.orchestrator.fmi.fmu import Variable
 from quadcosim.orchestrator.runs.library import NONE, Library
-from quadcosim.orchestrator.runs.run import RunOptions, load_system, prepare
+from quadcosim.orchestrator.runs.prepare import RunOptions, load_system, prepare
 from quadcosim.orchestrator.runs.scenario import Scenario
 from quadcosim.orchestrator.systems.system import CheckedSystem, Endpoint, check_values
 
@@ -79,7 +79,7 @@ def _typed_runs(runs: list[dict], checked: CheckedSystem) -> list[dict]:
     """Each run's values as the variables' types; UserError naming the first bad one."""
     typed = []
     for values in runs:
-        checked_values = check_values(values, checked.infos, "--param")
+        checked_values = check_values(values, checked.infos, "param")
         typed.append({name: checked_values[Endpoint.parse(name)] for name in values})
     return typed
 
@@ -92,11 +92,12 @@ def _variable(name: str, checked: CheckedSystem, origin: str) -> Variable | None
 
 def layout_of(scenario: Scenario, sweep: SweepOptions, checked: CheckedSystem) -> Layout:
     """The table's columns; UserError for a settling variable that is not recorded."""
-    kinds = {p.name: KIND_OF_TYPE[_variable(p.name, checked, "--param").type] for p in sweep.parameters}
+    kinds = {p.name: KIND_OF_TYPE[_variable(p.name, checked, "param").type] for p in sweep.parameters}
     for name in sweep.settling:
-        v = _variable(name, checked, "--settling")
+        v = _variable(name, checked, "settling")
         if v is None or v.causality != "output" or v.type != "Real":
-            raise UserError(f"--settling {name}: not a recorded Real output of the system")
+            what = "not a recorded Real output of the system"
+            raise UserError(f"{named('settling', name)}: {what}", "settling", name)
     return Layout(kinds, check_labels(scenario.checks), tuple(sweep.settling), sweep.band)
 
 
@@ -109,7 +110,10 @@ def metric_of(layout: Layout, metric: str | None) -> str:
             return settling_column(layout.settling[0], layout.band)
         return next(iter(layout.checks), "wall_time_s")
     if metric not in numeric:
-        raise UserError(f"--metric {metric!r}: not a numeric column of the table ({', '.join(numeric)})")
+        columns = ", ".join(numeric)
+        raise UserError(
+            f"{named('metric', metric)}: not a numeric column of the table ({columns})", "metric", metric
+        )
     return metric
 
 
@@ -146,10 +150,10 @@ def run_sweep(
     keys = [layout.key(values) for values in runs]
     if len(set(keys)) < len(keys):
         twice = next(values for k, values in enumerate(runs) if keys[k] in keys[:k])
-        raise UserError(f"--param: the run {twice} comes twice (a value repeated in a list?)")
+        raise UserError(f"param: the run {twice} comes twice (a value repeated in a list?)", "param")
     workers = cores() if sweep.workers is None else sweep.workers
     if workers < 1:
-        raise UserError(f"--workers {workers}: must be >= 1")
+        raise UserError(f"{named('workers', workers)}: must be >= 1", "workers", workers)
     out = Path(sweep.out_dir).resolve()
     table = Table(out / f"{scenario.name}-sweep.csv", layout)
     if sweep.restart:

@@ -26,7 +26,7 @@ import os
 from dataclasses import dataclass
 from pathlib import Path
 
-from quadcosim.orchestrator.errors import UserError
+from quadcosim.orchestrator.errors import UserError, named
 
 #: Python type of a column kind, and of a variable's type
 _PARSE = {"float": float, "int": int, "str": str, "bool": lambda text: text == "True"}
@@ -124,7 +124,9 @@ class Table:
             if header != list(self.kinds):
                 raise UserError(
                     f"{self.path}: made by another sweep (other parameters, checks or settling variables); "
-                    "give another --out, or --restart to replace it"
+                    f"give another out_dir=..., or {named('restart', True)} to replace it",
+                    "out_dir",
+                    self.path.parent,
                 )
             n = len(header)
             return [

@@ -10,13 +10,13 @@ from __future__ import annotations
 import contextlib
 from pathlib import Path
 
-from quadcosim.orchestrator.errors import UserError
+from quadcosim.orchestrator.errors import UserError, named
 
-#: The command's options and the Dask configuration entries they set.
+#: The options (by their API names) and the Dask configuration entries they set.
 OPTIONS = {
-    "--tls-ca-file": "distributed.comm.tls.ca-file",
-    "--tls-cert": "distributed.comm.tls.client.cert",
-    "--tls-key": "distributed.comm.tls.client.key",
+    "tls_ca_file": "distributed.comm.tls.ca-file",
+    "tls_cert": "distributed.comm.tls.client.cert",
+    "tls_key": "distributed.comm.tls.client.key",
 }
 
 
@@ -28,7 +28,7 @@ def client_config(given: dict[str, str | None]) -> dict[str, str]:
         if path is not None:
             file = Path(path).expanduser().resolve()
             if not file.is_file():
-                raise UserError(f"{option} {path}: no such file")
+                raise UserError(f"{named(option, path)}: no such file", option, path)
             config[OPTIONS[option]] = str(file)
     return config
 
@@ -52,8 +52,10 @@ def security(address: str):
     found = Security()
     if not (found.tls_ca_file and found.tls_client_cert):
         raise UserError(
-            f"--scheduler {address}: a tls:// scheduler needs the CA certificate and this client's "
-            "certificate: --tls-ca-file FILE --tls-cert FILE [--tls-key FILE], or Dask's "
-            "distributed.comm.tls configuration"
+            f"{named('scheduler', address)}: a tls:// scheduler needs the CA certificate and this client's "
+            "certificate: tls_ca_file=FILE tls_cert=FILE [tls_key=FILE], or Dask's "
+            "distributed.comm.tls configuration",
+            "scheduler",
+            address,
         )
     return found

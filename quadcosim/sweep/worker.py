@@ -23,7 +23,8 @@ from quadcosim.orchestrator.results.checks import settling_time
 from quadcosim.orchestrator.results.files import save
 from quadcosim.orchestrator.results.result import Result
 from quadcosim.orchestrator.runs.library import Library
-from quadcosim.orchestrator.runs.run import RunOptions, execute, load_system, prepare
+from quadcosim.orchestrator.runs.prepare import RunOptions, load_system, prepare
+from quadcosim.orchestrator.runs.run import execute
 from quadcosim.orchestrator.runs.scenario import Scenario
 from quadcosim.orchestrator.systems.system import CheckedSystem
 

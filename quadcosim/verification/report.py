@@ -21,7 +21,7 @@ from quadcosim.components.parameters import RPM, load_parameters
 from quadcosim.components.trim import trim_table
 from quadcosim.orchestrator.results.checks import settling_time
 from quadcosim.orchestrator.results.plot import plot_result
-from quadcosim.orchestrator.runs.run import RunOptions, load_system, prepare
+from quadcosim.orchestrator.runs.prepare import RunOptions, load_system, prepare
 from quadcosim.orchestrator.runs.scenario import load_scenario
 from quadcosim.quadrotor import QUADROTOR
 from quadcosim.quadrotor.trim import trim_text

@@ -17,7 +17,8 @@ import numpy as np
 
 from quadcosim.orchestrator.errors import RunError, UserError
 from quadcosim.orchestrator.results.result import Result
-from quadcosim.orchestrator.runs.run import Prepared, RunOptions, execute, load_system, prepare
+from quadcosim.orchestrator.runs.prepare import Prepared, RunOptions, load_system, prepare
+from quadcosim.orchestrator.runs.run import execute
 from quadcosim.orchestrator.runs.scenario import Scenario, load_scenario
 from quadcosim.quadrotor import QUADROTOR
 

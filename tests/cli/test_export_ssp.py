@@ -9,7 +9,7 @@ from __future__ import annotations
 import pytest
 
 from quadcosim.cli import main
-from quadcosim.orchestrator.runs.run import RunOptions, prepare
+from quadcosim.orchestrator.runs.prepare import RunOptions, prepare
 from quadcosim.orchestrator.runs.scenario import load_scenario
 from quadcosim.orchestrator.systems.ssp import Experiment, read_experiment, read_ssp
 from quadcosim.quadrotor import QUADROTOR

@@ -26,7 +26,7 @@ from fmpy.ssp.simulation import add_path
 from fmpy.ssp.ssd import get_connections, read_ssd
 
 from quadcosim.cli import main
-from quadcosim.orchestrator.runs.run import RunOptions, load_system
+from quadcosim.orchestrator.runs.prepare import RunOptions, load_system
 from quadcosim.orchestrator.systems.ssp import Experiment, read_experiment, write_ssp
 from quadcosim.orchestrator.systems.system import Connection, Endpoint, System, check_system
 from quadcosim.quadrotor import QUADROTOR

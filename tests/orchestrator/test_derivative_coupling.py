@@ -20,7 +20,8 @@ import quadcosim
 from quadcosim.fmus.build import ensure_built
 from quadcosim.orchestrator.errors import UserError
 from quadcosim.orchestrator.results.report import describe
-from quadcosim.orchestrator.runs.run import RunOptions, execute, load_system, prepare
+from quadcosim.orchestrator.runs.prepare import RunOptions, load_system, prepare
+from quadcosim.orchestrator.runs.run import execute
 from quadcosim.orchestrator.runs.scenario import load_scenario
 from quadcosim.quadrotor import QUADROTOR
 from tests.support.kernel import both
@@ -146,12 +147,16 @@ def test_a_simulation_with_derivatives_restores_its_state_and_steps_on_alike():
 
 
 def test_the_adaptive_master_refuses_derivatives_in_one_line():
-    with pytest.raises(UserError, match="--master adaptive holds every input constant"):
+    with pytest.raises(UserError, match="master='adaptive' holds every input constant"):
         quadcosim.run("hover-recovery", master="adaptive", coupling="derivatives")
-    with pytest.raises(UserError, match="coupling 'linear': expected one of constant, derivatives"):
+    with pytest.raises(UserError, match="coupling='linear': expected one of constant, derivatives"):
         quadcosim.run("hover-recovery", coupling="linear")
     cli = subprocess.run(
         [sys.executable, "-m", "quadcosim", "run", "hover-recovery", "--master", "adaptive", "--coupling",
          "derivatives", "--no-plot"], capture_output=True, text=True, timeout=300,
     )  # fmt: skip
     assert cli.returncode == 2 and len(cli.stderr.strip().splitlines()) == 1, cli.stderr
+    assert cli.stderr.strip() == (  # the command line says the options as its flags
+        "quadcosim: error: --master adaptive holds every input constant over its trial steps: "
+        "--coupling derivatives needs --master gauss-seidel or jacobi"
+    )

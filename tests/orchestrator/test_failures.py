@@ -9,7 +9,8 @@ import pytest
 
 from quadcosim.api import load_scenario
 from quadcosim.orchestrator.errors import UserError
-from quadcosim.orchestrator.runs.run import RunOptions, execute, load_system, prepare
+from quadcosim.orchestrator.runs.prepare import RunOptions, load_system, prepare
+from quadcosim.orchestrator.runs.run import execute
 from quadcosim.orchestrator.systems.system import Connection, Endpoint, System, check_system
 from quadcosim.quadrotor import QUADROTOR
 from tests.support.small_fmus import build_gain, build_lag

@@ -27,7 +27,8 @@ from quadcosim.orchestrator.fmi.fmu import read_fmu
 from quadcosim.orchestrator.fmi.slave import SlaveError
 from quadcosim.orchestrator.fmi.slave3 import Slave3
 from quadcosim.orchestrator.results.files import load_csv
-from quadcosim.orchestrator.runs.run import RunOptions, execute, prepare
+from quadcosim.orchestrator.runs.prepare import RunOptions, prepare
+from quadcosim.orchestrator.runs.run import execute
 from quadcosim.orchestrator.runs.single import fmu_run
 from quadcosim.orchestrator.systems.system import (
     Connection,

@@ -25,7 +25,8 @@ import pytest
 import quadcosim
 from quadcosim.orchestrator.engine import kernel as kernel_module
 from quadcosim.orchestrator.errors import UserError
-from quadcosim.orchestrator.runs.run import RunOptions, execute, prepare
+from quadcosim.orchestrator.runs.prepare import RunOptions, prepare
+from quadcosim.orchestrator.runs.run import execute
 from quadcosim.orchestrator.runs.scenario import load_scenario
 from quadcosim.orchestrator.runs.simulation import Simulation
 from quadcosim.orchestrator.systems.system import Connection, Endpoint, System, check_system

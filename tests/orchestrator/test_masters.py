@@ -9,7 +9,8 @@ import pytest
 
 from quadcosim.api import load_scenario
 from quadcosim.orchestrator.errors import UserError
-from quadcosim.orchestrator.runs.run import RunOptions, load_system, run_scenario
+from quadcosim.orchestrator.runs.prepare import RunOptions, load_system
+from quadcosim.orchestrator.runs.run import run_scenario
 from quadcosim.orchestrator.systems.system import Connection, Endpoint, System, check_system
 from quadcosim.quadrotor import QUADROTOR
 from quadcosim.verification.reference import solve_reference
@@ -176,9 +177,10 @@ def test_adaptive_is_refused_with_a_message_when_an_fmu_cannot_roll_back(loop_fm
     with pytest.raises(UserError) as caught:
         execution.run()
     assert str(caught.value) == (
-        "--master adaptive rolls back rejected steps through fmi2GetFMUstate/fmi2SetFMUstate, which lag "
-        "(Stateless.fmu) does not offer (canGetAndSetFMUstate is false); use --master gauss-seidel or jacobi"
+        "master='adaptive' rolls back rejected steps through fmi2GetFMUstate/fmi2SetFMUstate, which lag "
+        "(Stateless.fmu) does not offer (canGetAndSetFMUstate is false); use master='gauss-seidel' or 'jacobi'"
     )
+    assert (caught.value.option, caught.value.value) == ("master", "adaptive")
     assert all(slave._fmu is None for slave in execution.slaves.values())  # and every instance was freed
 
 

@@ -28,7 +28,7 @@ def test_record_keeps_the_matching_outputs_and_those_the_checks_judge(every_poin
 
 
 def test_a_pattern_that_matches_nothing_is_a_user_mistake():
-    with pytest.raises(quadcosim.UserError, match=r"record 'bdy\.\*' matches no output of the system"):
+    with pytest.raises(quadcosim.UserError, match=r"record='bdy\.\*' matches no output of the system"):
         quadcosim.run("hover", record=["bdy.*"])
 
 

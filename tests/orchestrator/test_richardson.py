@@ -19,7 +19,8 @@ import pytest
 import quadcosim
 from quadcosim.orchestrator.errors import UserError
 from quadcosim.orchestrator.results.richardson import coupling_order, estimate, summary
-from quadcosim.orchestrator.runs.run import RunOptions, execute, load_system, prepare
+from quadcosim.orchestrator.runs.prepare import RunOptions, load_system, prepare
+from quadcosim.orchestrator.runs.run import execute
 from quadcosim.orchestrator.runs.scenario import load_scenario
 from quadcosim.quadrotor import QUADROTOR
 from quadcosim.verification.verify import group_errors
@@ -83,7 +84,7 @@ def test_the_estimate_is_the_factor_of_the_order_times_the_largest_difference_on
 
 
 def test_the_adaptive_master_refuses_it_in_one_line():
-    with pytest.raises(UserError, match="--estimate-error .* needs a fixed step"):
+    with pytest.raises(UserError, match=r"estimate_error=True .* needs a fixed step"):
         quadcosim.run("hover-recovery", master="adaptive", estimate_error=True)
 
 

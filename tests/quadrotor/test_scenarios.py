@@ -15,7 +15,8 @@ from quadcosim.components.parameters import load_parameters
 from quadcosim.components.trim import trim
 from quadcosim.orchestrator.errors import UserError
 from quadcosim.orchestrator.results.checks import Check, settling_time
-from quadcosim.orchestrator.runs.run import RunOptions, load_system, prepare, run_scenario
+from quadcosim.orchestrator.runs.prepare import RunOptions, load_system, prepare
+from quadcosim.orchestrator.runs.run import run_scenario
 from quadcosim.quadrotor import QUADROTOR
 from tests.support.runs import start_values
 

@@ -30,7 +30,7 @@ from hypothesis import strategies as st
 from quadcosim.api import load_scenario
 from quadcosim.orchestrator.errors import UserError
 from quadcosim.orchestrator.results.checks import COMMON, KINDS
-from quadcosim.orchestrator.runs.run import RunOptions, prepare
+from quadcosim.orchestrator.runs.prepare import RunOptions, prepare
 from quadcosim.orchestrator.runs.scenario import TOP_KEYS
 from quadcosim.orchestrator.systems.ssp import SSC, SSD, SSV, read_ssp, write_ssp
 from quadcosim.orchestrator.systems.system import SystemCheckError, check_system

@@ -14,7 +14,7 @@ from hypothesis import example, given
 from hypothesis import strategies as st
 
 from quadcosim.orchestrator.errors import UserError
-from quadcosim.orchestrator.runs.run import RunOptions, prepare
+from quadcosim.orchestrator.runs.prepare import RunOptions, prepare
 from quadcosim.orchestrator.systems.system import check_system
 from quadcosim.orchestrator.systems.system_file import read_system
 from quadcosim.quadrotor import QUADROTOR

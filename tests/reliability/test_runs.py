@@ -25,7 +25,8 @@ from quadcosim.orchestrator.engine.algorithm import Adaptive, FixedStep
 from quadcosim.orchestrator.engine.execution import Execution, Instances
 from quadcosim.orchestrator.engine.observer import Observer, Recorder
 from quadcosim.orchestrator.fmi.fmu import read_fmu
-from quadcosim.orchestrator.runs.run import RunOptions, execute, prepare
+from quadcosim.orchestrator.runs.prepare import RunOptions, prepare
+from quadcosim.orchestrator.runs.run import execute
 from quadcosim.orchestrator.systems.ssp import write_ssp
 from quadcosim.orchestrator.systems.system import Connection, Endpoint, check_system
 from quadcosim.quadrotor.system import default_system

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from quadcosim.orchestrator.results.result import Result
-from quadcosim.orchestrator.runs.run import Prepared, RunOptions, prepare
+from quadcosim.orchestrator.runs.prepare import Prepared, RunOptions, prepare
 from quadcosim.orchestrator.runs.scenario import Scenario
 from quadcosim.quadrotor import QUADROTOR
 from quadcosim.verification.convergence import max_errors

@@ -13,7 +13,7 @@ import time
 import pytest
 
 from quadcosim.api import load_scenario
-from quadcosim.orchestrator.runs.run import RunOptions
+from quadcosim.orchestrator.runs.prepare import RunOptions
 from quadcosim.quadrotor import QUADROTOR
 from quadcosim.sweep.params import parse_param
 from quadcosim.sweep.runner import SweepOptions, run_sweep

@@ -79,9 +79,9 @@ def test_bad_param_is_one_line_naming_it(text, message):
 
 
 def test_plan_refuses_inconsistent_options():
-    with pytest.raises(UserError, match="need --samples"):
+    with pytest.raises(UserError, match="need samples=N"):
         plan([parse_param("body.phi0=uniform:0:1")])
-    with pytest.raises(UserError, match="--samples needs a random parameter"):
+    with pytest.raises(UserError, match="samples=3 needs a random parameter"):
         plan([parse_param("body.phi0=0,1")], samples=3)
     with pytest.raises(UserError, match="given twice"):
         plan([parse_param("body.phi0=0,1"), parse_param("body.phi0=2")])

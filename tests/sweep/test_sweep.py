@@ -17,7 +17,7 @@ from quadcosim.api import load_scenario
 from quadcosim.cli import main
 from quadcosim.orchestrator.results.checks import settling_time
 from quadcosim.orchestrator.results.files import load_csv
-from quadcosim.orchestrator.runs.run import RunOptions
+from quadcosim.orchestrator.runs.prepare import RunOptions
 from quadcosim.quadrotor import QUADROTOR
 from quadcosim.quadrotor.system import ATTITUDE
 from quadcosim.sweep.params import parse_param

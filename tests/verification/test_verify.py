@@ -112,7 +112,7 @@ def test_an_event_reaches_the_reference_as_it_reaches_the_fmus(tmp_path):
 
 
 def test_events_at_one_time_are_merged():
-    from quadcosim.orchestrator.runs.run import RunOptions, load_system, prepare
+    from quadcosim.orchestrator.runs.prepare import RunOptions, load_system, prepare
     from quadcosim.orchestrator.runs.scenario import parse_scenario
     from quadcosim.quadrotor import QUADROTOR
 

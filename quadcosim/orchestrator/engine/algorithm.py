@@ -43,7 +43,7 @@ from math import lcm
 
 import numpy as np
 
-from ..errors import RunError, UserError
+from ..errors import RunError, UserError, named
 from ..systems.coupling import Node, interpolate
 from .snapshot import Snapshot
 
@@ -293,17 +293,23 @@ class Adaptive(Algorithm):
         if any(m != 1 for m in multiples.values()):
             raise UserError(
                 "the adaptive master steps every instance together: step multiples need "
-                "--master gauss-seidel or jacobi"
+                f"{named('master', 'gauss-seidel', 'jacobi')}",
+                "master",
+                "adaptive",
             )
         missing = [n.slave.name for n in nodes if not n.slave.info.can_get_and_set_state]
         if missing:
             raise UserError(
-                "--master adaptive rolls back rejected steps through fmi2GetFMUstate/fmi2SetFMUstate, which "
+                f"{named('master', 'adaptive')} rolls back rejected steps through fmi2GetFMUstate/"
+                "fmi2SetFMUstate, which "
                 + ", ".join(
                     f"{name} ({next(n.slave.info.label() for n in nodes if n.slave.name == name)})"
                     for name in missing
                 )
-                + " does not offer (canGetAndSetFMUstate is false); use --master gauss-seidel or jacobi"
+                + " does not offer (canGetAndSetFMUstate is false); use "
+                + named("master", "gauss-seidel", "jacobi"),
+                "master",
+                "adaptive",
             )
         super().setup(nodes, start, stop, step, multiples)
         self.h = step
@@ -372,7 +378,7 @@ class Adaptive(Algorithm):
 def make_algorithm(
     master: str, rtol: float = 1e-4, atol: float = 1e-6, coupling: str = "constant"
 ) -> Algorithm:
-    """The algorithm of a --master name and a --coupling (the adaptive master's is constant)."""
+    """The algorithm of a master's name and a coupling (the adaptive master's is constant)."""
     if master == "gauss-seidel":
         return FixedStep(jacobi=False, coupling=coupling)
     if master == "jacobi":
@@ -380,8 +386,10 @@ def make_algorithm(
     if master == "adaptive":
         if coupling != "constant":
             raise UserError(
-                "--master adaptive holds every input constant over its trial steps: --coupling "
-                f"{coupling} needs --master gauss-seidel or jacobi"
+                f"{named('master', 'adaptive')} holds every input constant over its trial steps: "
+                f"{named('coupling', coupling)} needs {named('master', 'gauss-seidel', 'jacobi')}",
+                "coupling",
+                coupling,
             )
         return Adaptive(rtol=rtol, atol=atol)
-    raise UserError(f"master {master!r}: expected one of {', '.join(MASTERS)}")
+    raise UserError(f"{named('master', master)}: expected one of {', '.join(MASTERS)}", "master", master)

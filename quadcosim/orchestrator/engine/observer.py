@@ -167,7 +167,8 @@ class Recorder(Observer):
         return len(self._blocks) * self.chunk_rows + self._row
 
     def truncate(self, rows: int) -> None:
-        """Forget every row after the first `rows` (a restored state: they are to be recomputed)."""
+        """Forget every row after the first `rows` (a restored state: they are to be recomputed);
+        with an interval, the next output point is the first after the last row kept."""
         full, rest = divmod(rows, self.chunk_rows)
         if full < len(self._blocks):
             self._block[:] = self._blocks[full]
@@ -175,6 +176,21 @@ class Recorder(Observer):
         self._row = rest
         del self._strings[rows:]
         self._pending = None
+        if self.interval is not None:
+            last = self._time_of(rows - 1) if rows else None
+            self._k = 0 if last is None else math.floor((last - self._start) / self.interval + 1e-9) + 1
+
+    def observe_again(self, t: float) -> None:
+        """Observe the last point seen, `t` [s], again: its values changed (an input set)."""
+        if self._pending is None and self.rows:  # it was kept: its row is written anew
+            self.truncate(self.rows - 1)
+        self.observe(t)
+
+    def _time_of(self, row: int) -> float:
+        """The time [s] of a row kept."""
+        full, rest = divmod(row, self.chunk_rows)
+        block = self._blocks[full] if full < len(self._blocks) else self._block
+        return _TIME.unpack_from(block, rest * self._row_type.itemsize)[0]
 
     def table(self) -> np.ndarray:
         """The numbers recorded so far as a record array (a copy)."""

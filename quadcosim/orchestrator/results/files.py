@@ -162,14 +162,16 @@ def write_parquet(result: Result, path: Path) -> Path:
 
 
 def write_json(result: Result, path: Path) -> Path:
-    """`settings`, `figures`, the checks' results, the unit of every column and, when asked,
-    the error estimate."""
+    """`settings`, `figures`, the checks' results, the unit of every column and, when there are
+    any, the run's warnings and, when asked, the error estimate."""
     document = {
         "settings": result.settings,
         "figures": result.figures,
         "checks": [c.as_dict() for c in result.checks],
         "units": result.units,
     }
+    if result.warnings:
+        document["warnings"] = result.warnings
     if result.error_estimate:
         document["error_estimate"] = result.error_estimate
     path.parent.mkdir(parents=True, exist_ok=True)

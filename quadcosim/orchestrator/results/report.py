@@ -4,7 +4,6 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from ..text import columns
 from .result import Result
 from .richardson import summary
 
@@ -20,6 +19,7 @@ def describe(result: Result, files: dict[str, Path], verbose: bool = True) -> st
         if s.get("coupling", "constant") != "constant":
             n = len(s.get("ramps", []))
             lines.append(f"  coupling {s['coupling']}: {n} connection{'s' * (n != 1)} passed as ramps")
+    lines += [f"  warning: {line}" for line in result.warnings]
     if o.ended:
         lines.append(f"  ended early, complete: {o.ended}")
     if o.real_time_lag_s is not None:

@@ -1,7 +1,7 @@
 """A run's result in memory: time, columns with units, checks, settings and the run's figures.
 
-Writers take it (quadcosim/orchestrator/results/files.py: CSV, JSON; quadcosim/orchestrator/results/plot.py: PNG); nothing is
-written unless asked. `result["body.phi"]` is a column, `result.time` the communication points.
+Writers take it (quadcosim/orchestrator/results/files.py: CSV, JSON;
+quadcosim/orchestrator/results/plot.py: PNG); nothing is written unless asked. `result["body.phi"]` is a column, `result.time` the communication points.
 """
 
 from __future__ import annotations
@@ -11,10 +11,10 @@ from pathlib import Path
 
 import numpy as np
 
-from .checks import CheckResult
 from ..errors import UserError
-from .outcome import Outcome
+from .checks import CheckResult
 from .figures import Body, Panel
+from .outcome import Outcome
 
 
 @dataclass
@@ -31,9 +31,13 @@ class Result:
     settings: dict = field(default_factory=dict)
     panels: tuple[Panel, ...] = ()  # the figure's layout; () plots the first outputs
     body: Body | None = None  # how to draw it in 3D (its library's); None: it cannot be
-    #: `--estimate-error` (quadcosim/orchestrator/results/richardson.py): method, order, finer_step [s] and max_abs,
-    #: `instance.variable` -> the estimated largest error [its unit]; or failed, why; {} if not asked
+    #: `estimate_error` (quadcosim/orchestrator/results/richardson.py): method, order, finer_step [s]
+    #: and max_abs, `instance.variable` -> the estimated largest error [its unit]; or failed, why;
+    #: {} if not asked
     error_estimate: dict = field(default_factory=dict)
+    #: What the run did that the user may not expect, one line each (each also issued as a
+    #: QuadcosimWarning when the run was prepared)
+    warnings: list[str] = field(default_factory=list)
 
     def __getitem__(self, name: str) -> np.ndarray:
         if name == "time":
@@ -107,7 +111,8 @@ class Result:
 
     def plot3d(self, path: str | Path | None = None):
         """The flight in 3D, the trajectory with the body at six instants spread over what happens
-        (quadcosim/orchestrator/results/view3d.py): a matplotlib Figure, also written as a PNG when `path` is given."""
+        (quadcosim/orchestrator/results/view3d.py): a matplotlib Figure, also written as a PNG when
+        `path` is given."""
         from .view3d import plot3d
 
         return plot3d(self.time, self.columns, self._body(), path and Path(path), self._title())

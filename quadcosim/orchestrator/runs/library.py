@@ -14,7 +14,7 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from ..errors import UserError
+from ..errors import UserError, named
 from ..results.figures import Panel, Shape
 from ..systems.system import System
 from ..systems.system_file import Fmus, read_system
@@ -27,7 +27,7 @@ Expand = Callable[[str, dict[str, object], str], dict[str, object]]
 class Preset:
     """A scenario key that expands into start values: `key = "choice"` in the scenario file.
 
-    The explicit values (the scenario's [parameters] and the user's --set) come after the
+    The explicit values (the scenario's [parameters] and the user's `set`) come after the
     expansion, so they win; they are also given to `expand`, which may depend on them (a trim
     recomputed for another mass).
     """
@@ -53,7 +53,9 @@ class Library:
     def default_system(self) -> System:
         """The system of `system_file`; UserError when the library has none."""
         if self.system_file is None:
-            raise UserError("no system given: name a system file (--system FILE.toml or FILE.ssp)")
+            raise UserError(
+                f"no system given: name a system file ({named('system', 'FILE.toml', 'FILE.ssp')})", "system"
+            )
         return read_system(self.system_file, self.fmus)
 
     def scenarios(self) -> dict[str, Path]:

@@ -24,7 +24,7 @@
 
 A preset is a top-level key that the application's `Library` defines (quadcosim/orchestrator/runs/library.py);
 its value names a choice that expands into start values when the run is prepared (the
-quadrotor's `trim` sets the trim of a movement phase). [parameters] and --set override them.
+quadrotor's `trim` sets the trim of a movement phase). [parameters] and the run's `set` override them.
 """
 
 from __future__ import annotations

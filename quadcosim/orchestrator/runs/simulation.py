@@ -9,6 +9,11 @@
         sim.set_state(saved)                  # back to t = 0.5 s, the later points forgotten
         result = sim.result()                 # what was recorded so far, as a Result
 
+A Simulation runs what `prepare` (prepare.py) made, and is the only one that drives the engine's
+Execution: `Simulation.from_prepared(p)` is ready to step, `Simulation.run_to_stop(p)` is a whole
+run (quadcosim.run's, run.py). Its keyword form, above, is prepared as a scenario of its own, so
+that its start values and events are checked as a scenario's.
+
 The FMUs are instantiated and initialised when the Simulation is made, and freed by `close`
 (or at the end of the `with` block). A failing FMU raises RunError; the Simulation then takes
 no more steps. Ctrl-C during `advance` stops at the next communication point and raises
@@ -21,15 +26,16 @@ import dataclasses
 from pathlib import Path
 
 from ..engine.algorithm import make_algorithm
-from ..engine.execution import Execution, Interrupted
+from ..engine.execution import Execution, Instances, Interrupted
 from ..engine.manipulator import Event, ScenarioManager
-from ..engine.observer import Recorder
+from ..engine.observer import Observer, Pacer, Progress, Recorder
 from ..engine.snapshot import Snapshot
 from ..errors import RunError, UserError
 from ..results.result import Result
 from ..systems.system import CheckedSystem, Endpoint, System, check_system, check_values, lookup
 from .library import NONE, Library
-from .run import read_any_system
+from .prepare import Prepared, RunOptions, prepare, read_any_system, settings
+from .scenario import Scenario
 
 
 class State:
@@ -56,7 +62,7 @@ def checked_system(
 
 
 class Simulation:
-    """A system instantiated and initialised, stepped on request; every output recorded."""
+    """A prepared run instantiated and initialised, stepped on request."""
 
     #: Resolves a system file's `quadcosim:NAME` FMUs (quadcosim.Simulation: the quadrotor's).
     library: Library = NONE
@@ -79,41 +85,87 @@ class Simulation:
         coupling: str = "constant",
     ):
         """`system`: a checked system, a System, or an SSP archive; `master`: gauss-seidel, jacobi
-        or adaptive; `step` [s]: the communication step (the first one, adaptive); `stop` [s]:
-        the stop time the FMUs are told (None: none); `start_values`: `instance.variable` ->
-        value, set before initialisation, after the system's own (an SSP's parameter bindings);
-        `multiples`: instance -> step multiple, over the system file's;
+        or adaptive; `step` [s]: the communication step (the first one, adaptive); `start` [s];
+        `stop` [s]: the stop time the FMUs are told (None: none); `start_values`:
+        `instance.variable` -> value, set before initialisation, after the system's own (an SSP's
+        parameter bindings); `multiples`: instance -> step multiple, over the system file's;
         `replace`: instance -> another FMU file; `events`: values set when their time is reached,
-        as a scenario's [[events]]; `coupling`: constant or derivatives (algorithm.py)."""
-        self.checked = checked_system(system, replace, self.library)
-        self.name = name
-        infos = self.checked.infos
-        values: dict[Endpoint, object] = {}  # the system's own (an SSP's bindings), then the caller's
-        for instance, parameters in self.checked.system.parameters.items():
-            given = {f"{instance}.{k}": v for k, v in parameters.items()}
-            values.update(check_values(given, infos, "system"))
-        values.update(check_values(dict(start_values or {}), infos, "start value"))
-        algorithm = make_algorithm(master, rtol, atol, coupling)
-        self._recorder = Recorder()
+        checked as a scenario's [[events]]; `rtol`, `atol`: the adaptive master's tolerances;
+        `name`: the Result's; `coupling`: constant or derivatives (algorithm.py)."""
+        scenario = Scenario(
+            name=name,
+            path=Path(name),
+            description="",
+            stop_time=stop,
+            step=step,
+            master=master,
+            rtol=rtol,
+            atol=atol,
+            events=tuple((event.time, {str(event.target): event.value}) for event in events or ()),
+            step_multiples=dict(multiples or {}),
+            start_time=start,
+        )
+        options = RunOptions(overrides=dict(start_values or {}), origin="start_values", coupling=coupling)
+        checked = checked_system(system, replace, self.library)
+        self._assemble(prepare(scenario, options, checked, self.library))
+        self._initialize()
+
+    @classmethod
+    def from_prepared(cls, prepared: Prepared, instances: Instances | None = None) -> Simulation:
+        """The prepared run's FMUs instantiated (from `instances`, default: new ones) and
+        initialised, ready to step."""
+        simulation = cls.__new__(cls)
+        simulation._assemble(prepared, instances)
+        simulation._initialize()
+        return simulation
+
+    @classmethod
+    def run_to_stop(cls, prepared: Prepared, instances: Instances | None = None) -> Simulation:
+        """A whole run: the FMUs instantiated, initialised, stepped to the stop time and freed.
+        A failing FMU, or Ctrl-C, ends it incomplete without raising (`result()` says why);
+        a start value an FMU refuses is a UserError. Returns the closed Simulation."""
+        simulation = cls.__new__(cls)
+        simulation._assemble(prepared, instances)
+        outcome = simulation._execution.run()
+        if not outcome.complete:
+            simulation._failed = RunError(outcome.error)
+        return simulation
+
+    def _assemble(self, p: Prepared, instances: Instances | None = None) -> None:
+        """The engine's Execution of `p`, its recorder and observers; no FMU is loaded yet."""
+        self.prepared, self.checked, self.name = p, p.checked, p.scenario.name
+        o = p.options
+        self._recorder = Recorder(record=p.recorded, interval=o.output_interval)
+        observers: list[Observer] = [self._recorder]
+        if o.progress is not None:
+            observers.append(Progress(o.progress, p.scenario.start_time, p.stop))
+        self._pacer = None if o.real_time is None else Pacer(o.real_time)
+        if self._pacer is not None:
+            observers.append(self._pacer)
         self._execution = Execution(
-            self.checked,
-            algorithm,
-            start,
-            stop,
-            step,
-            values,
-            {**self.checked.system.multiples, **(multiples or {})},
-            [self._recorder],
-            ScenarioManager(list(events or [])),
+            p.checked,
+            make_algorithm(p.master, p.scenario.rtol, p.scenario.atol, p.coupling),
+            p.scenario.start_time,
+            p.stop,
+            p.step,
+            p.start_values,
+            p.multiples,
+            observers,
+            ScenarioManager(p.events),
+            instances,
+            o.output_interval,
         )
         self._states: list[State] = []
         self._failed: RunError | None = None
+        self._driven = {link.connection.target for link in self.checked.links}
+
+    def _initialize(self) -> None:
+        """Instantiate and initialise the FMUs; on any failure they are freed and it is raised."""
         try:
             self._execution.initialize()
         except BaseException:
             self._execution.close()
             raise
-        self._driven = {link.connection.target for link in self.checked.links}
 
     # -- the clock ----------------------------------------------------------------------------
     @property
@@ -159,8 +211,7 @@ class Simulation:
             raise UserError(f"set: {end} is driven through a connection")
         self._execution.slaves[end.instance].set_value(end.variable, typed)
         self._execution.algorithm.communicate()
-        self._recorder.truncate(self._recorder.rows - 1)  # the point now holds the new values,
-        self._recorder.observe(self.time)  # as after an event of a scenario
+        self._recorder.observe_again(self.time)  # the point now holds the new values, as after an event
 
     # -- states -------------------------------------------------------------------------------
     def get_state(self) -> State:
@@ -196,10 +247,25 @@ class Simulation:
 
     # -- the result and the end -----------------------------------------------------------------
     def result(self) -> Result:
-        """Every output recorded so far (the start, then each communication point)."""
+        """Every output recorded so far (the start, then each communication point), with the
+        run's settings and warnings; no check judged (quadcosim.run judges them)."""
+        p = self.prepared
         time, columns = self._recorder.columns()
         outcome = dataclasses.replace(self._execution.outcome, complete=self._failed is None)
-        return Result(self.name, "", time, columns, dict(self._recorder.units), outcome)
+        if self._pacer is not None:
+            outcome.real_time_lag_s = self._pacer.lag
+        return Result(
+            name=self.name,
+            description=p.scenario.description,
+            time=time,
+            columns=columns,
+            units=dict(self._recorder.units),
+            outcome=outcome,
+            settings={**settings(p, outcome.order), "ramps": outcome.ramps},
+            panels=p.panels,
+            body=p.body,
+            warnings=list(p.warnings),
+        )
 
     def close(self) -> None:
         """Free the saved states and every FMU instance; safe to call twice."""

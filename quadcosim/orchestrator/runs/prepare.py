@@ -1,0 +1,295 @@
+"""A run checked before it starts: the scenario, the system and the options against the FMUs.
+
+`prepare` turns a scenario, a system and the options into a `Prepared` run; every user mistake
+surfaces there as a UserError, before any FMU is instantiated, and what the user may not expect
+(an input nothing sets, a preset's value an FMU does not declare) as a QuadcosimWarning
+(`warnings.warn`), also kept in `Prepared.warnings`. A Simulation (simulation.py) runs it.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from fnmatch import fnmatchcase
+from pathlib import Path
+from warnings import warn
+
+from ..engine.algorithm import COUPLINGS, make_algorithm, whole_steps
+from ..engine.manipulator import Event
+from ..errors import QuadcosimWarning, UserError, named
+from ..results.figures import Body
+from ..results.files import versions
+from ..systems.ssp import read_ssp
+from ..systems.system import CheckedSystem, Endpoint, System, check_system, check_values, unset_inputs
+from ..systems.system_file import read_system
+from .library import NONE, Library
+from .scenario import Scenario
+
+
+@dataclass
+class RunOptions:
+    """What a user may change of a scenario's run (None: the scenario's own value)."""
+
+    step: float | None = None
+    stop: float | None = None
+    master: str | None = None
+    system: Path | None = None  # a TOML system file or an SSP 1.0 archive instead of the default
+    replace: dict[str, Path] = field(default_factory=dict)  # instance -> FMU file
+    overrides: dict[str, object] = field(default_factory=dict)  # `instance.variable` -> value
+    multiples: dict[str, int] = field(default_factory=dict)  # instance -> step multiple
+    progress: Callable[[float], None] | None = None  # called with the fraction of the run done
+    origin: str = "set"  # what messages call `overrides` (the API keyword that gave them)
+    record: tuple[str, ...] = ()  # glob patterns of the `instance.variable` outputs kept (): all
+    output_interval: float | None = None  # [s] keep only the points k * interval (None: every point)
+    real_time: float | None = None  # pace the run at this many simulated seconds per second
+    coupling: str = "constant"  # "constant" or "derivatives" (algorithm.py)
+    estimate_error: bool = False  # estimate each output's error from a second run at half the step
+
+
+def read_any_system(path: str | Path, library: Library = NONE) -> System:
+    """The System of a TOML system file (`.toml`) or of an SSP 1.0 archive."""
+    path = Path(path)
+    if path.suffix.lower() == ".toml":
+        return read_system(path, library.fmus)
+    return read_ssp(path)
+
+
+def load_system(
+    options: RunOptions, library: Library = NONE, scenario: Scenario | None = None
+) -> CheckedSystem:
+    """The system of the options, else the scenario's, else the library's default; with the
+    replacements, checked."""
+    if options.system:
+        system = read_any_system(options.system, library)
+    elif scenario is not None and scenario.system is not None:
+        system = read_any_system(scenario.system, library)
+    else:
+        system = library.default_system()
+    for instance, fmu in options.replace.items():
+        system = system.replace(instance, fmu)
+    return check_system(system)
+
+
+@dataclass
+class Prepared:
+    """A run whose every input has been checked against the FMUs."""
+
+    scenario: Scenario
+    checked: CheckedSystem
+    options: RunOptions
+    master: str
+    step: float
+    stop: float | None  # None: no stop time (a Simulation stepped as far as its user likes)
+    start_values: dict[Endpoint, object]
+    events: list[Event]
+    multiples: dict[str, int]
+    panels: tuple = ()  # the figure's panels (the library's)
+    warnings: list[str] = field(default_factory=list)  # one line each, for the user
+    recorded: Selection | None = None  # the outputs recorded (None: every one)
+    body: Body | None = None  # the run drawn in 3D (the library's, for these start values)
+    coupling: str = "constant"  # how values cross the connections (algorithm.COUPLINGS)
+
+
+@dataclass(frozen=True)
+class Selection:
+    """The outputs a run records: those matching one of `patterns` (glob over `instance.variable`)
+    and those its checks judge (`judged`)."""
+
+    patterns: tuple[str, ...]
+    judged: frozenset[str]
+
+    def __call__(self, name: str) -> bool:
+        return name in self.judged or any(fnmatchcase(name, pattern) for pattern in self.patterns)
+
+
+def _selection(patterns: tuple[str, ...], outputs: set[str], judged: set[str]) -> Selection | None:
+    """The Selection of the `record` patterns; UserError for a pattern that matches no output."""
+    if not patterns:
+        return None
+    for pattern in patterns:
+        if not any(fnmatchcase(name, pattern) for name in outputs):
+            some = ", ".join(sorted(outputs)[:6])
+            raise UserError(
+                f"{named('record', pattern)} matches no output of the system (outputs: {some}, ...)",
+                "record",
+                pattern,
+            )
+    return Selection(tuple(patterns), frozenset(judged))
+
+
+def _output_interval(interval: float | None, step: float, master: str) -> None:
+    """UserError unless the output interval is > 0 and, for a fixed-step master, a whole number
+    of steps."""
+    if interval is None:
+        return
+    if not (math.isfinite(interval) and interval > 0):
+        raise UserError(
+            f"{named('output_interval', interval)} s: must be a number > 0", "output_interval", interval
+        )
+    steps = interval / step
+    if master != "adaptive" and (round(steps) < 1 or abs(steps - round(steps)) > 1e-9 * steps):
+        below = max(1, math.floor(steps)) * step
+        raise UserError(
+            f"{named('output_interval', interval)} s is not a whole number of steps of {step:g} s "
+            f"(try {below:g} or {below + step:g} s)",
+            "output_interval",
+            interval,
+        )
+
+
+def _start_values(
+    scenario: Scenario, options: RunOptions, checked: CheckedSystem, warnings: list[str]
+) -> dict[Endpoint, object]:
+    """The system's values, then the presets', then [parameters], then the options' `overrides`
+    (the API's `set`): each checked.
+
+    A preset's values go only to the variables the instances declare (an FMU made elsewhere need
+    not have them all); each instance's skipped ones are named in one line of `warnings`. What
+    the user gives explicitly is strict: a variable no instance has is a UserError.
+    """
+    infos, origin = checked.infos, str(scenario.path)
+    values: dict[Endpoint, object] = {}
+    for instance, parameters in checked.system.parameters.items():
+        values.update(check_values({f"{instance}.{k}": v for k, v in parameters.items()}, infos, "system"))
+    explicit = check_values(scenario.parameters, infos, f"{origin}: parameters")
+    explicit.update(check_values(options.overrides, infos, options.origin))
+    given = {str(end): value for end, value in explicit.items()}
+    for preset, choice in scenario.presets:
+        where = f"{origin}: {preset.key} = {choice!r}"
+        declared, skipped = {}, {}
+        for name, value in preset.expand(choice, given, origin).items():
+            end = Endpoint.parse(name, where)
+            if end.instance in infos and end.variable in infos[end.instance].variables:
+                declared[name] = value
+            else:
+                skipped.setdefault(end.instance, []).append(end.variable)
+        values.update(check_values(declared, infos, where))
+        for instance, names in skipped.items():
+            fmu = (
+                f"{infos[instance].label()} ({instance})"
+                if instance in infos
+                else f"no instance {instance!r}"
+            )
+            warnings.append(f"{where}: {fmu} declares no {', '.join(names)}: not set")
+    values.update(explicit)
+    return values
+
+
+def prepare(
+    scenario: Scenario, options: RunOptions, checked: CheckedSystem | None = None, library: Library = NONE
+) -> Prepared:
+    """Check the scenario and options against the system (`checked`, else the options', the
+    scenario's or the library's); UserError on the first mistake. Each warning is issued as a
+    QuadcosimWarning and kept in the Prepared's `warnings`."""
+    checked = checked or load_system(options, library, scenario)
+    infos = checked.infos
+    origin = str(scenario.path)
+    step = scenario.step if options.step is None else options.step
+    stop = scenario.stop_time if options.stop is None else options.stop
+    for name, value in (("step", step), ("stop", stop)):
+        if value is not None and not value > 0:
+            raise UserError(f"{name} = {value:g} s: must be > 0", name, value)
+    master = options.master or scenario.master
+    coupling = _coupling(options.coupling, master)
+    if options.estimate_error and master == "adaptive":
+        raise UserError(
+            f"{named('estimate_error', True)} compares the run with one at half its step: it needs a "
+            f"fixed step, {named('master', 'gauss-seidel', 'jacobi')}",
+            "estimate_error",
+            True,
+        )
+    if master != "adaptive" and stop is not None:
+        whole_steps(scenario.start_time, stop, step)
+    warnings: list[str] = []
+    start_values = _start_values(scenario, options, checked, warnings)
+    driven = {link.connection.target: link.connection.source for link in checked.links}
+    events = []
+    for time, sets in scenario.events:
+        where = f"{origin}: event at {time:g} s"
+        for end, value in check_values(sets, infos, where, tunable=True).items():
+            if end in driven:
+                raise UserError(f"{where}: {end} is driven by {driven[end]} through a connection")
+            events.append(Event(time, end, value))
+    recorded = {f"{name}.{v.name}" for name, info in infos.items() for v in info.outputs}
+    for check in scenario.checks:
+        if check.variable not in recorded:
+            raise UserError(
+                f"{origin}: check {check.kind} {check.variable}: not a recorded output of the system"
+            )
+        end = Endpoint.parse(check.variable)
+        if infos[end.instance].variables[end.variable].type == "String":
+            raise UserError(f"{origin}: check {check.kind} {check.variable}: a String cannot be judged")
+    selection = _selection(options.record, recorded, {c.variable for c in scenario.checks})
+    _output_interval(options.output_interval, step, master)
+    multiples = {**checked.system.multiples, **scenario.step_multiples, **options.multiples}
+    warnings += unset_inputs(checked, set(start_values) | {e.target for e in events})
+    for line in warnings:
+        warn(line, QuadcosimWarning, stacklevel=2)
+    return Prepared(
+        scenario,
+        checked,
+        options,
+        master,
+        step,
+        stop,
+        start_values,
+        events,
+        multiples,
+        library.panels,
+        warnings,
+        selection,
+        library.body and library.body({str(end): v for end, v in start_values.items()}),
+        coupling,
+    )
+
+
+def _coupling(asked: str, master: str) -> str:
+    """The coupling of a run; UserError for one that does not exist or that the master cannot do."""
+    if asked not in COUPLINGS:
+        raise UserError(
+            f"{named('coupling', asked)}: expected one of {', '.join(COUPLINGS)}", "coupling", asked
+        )
+    make_algorithm(master, coupling=asked)  # UserError for the adaptive master with derivatives
+    return asked
+
+
+def settings(p: Prepared, order: list[str]) -> dict:
+    """The JSON's `settings` of a prepared run whose instances step in `order`."""
+    s, o = p.scenario, p.options
+    infos = p.checked.infos
+    settings = {
+        "system": {
+            "name": p.checked.system.name,
+            "source": str(o.system or s.system or "built-in"),
+            "instances": {
+                name: {
+                    "fmu": str(info.path),
+                    "sha256": info.sha256,
+                    "model_name": info.model_name,
+                    "generation_tool": info.generation_tool,
+                    "guid": info.guid,
+                }
+                for name, info in infos.items()
+            },
+            "connections": [str(link.connection) for link in p.checked.links],
+            "stepping_order": order,
+        },
+        "scenario": {"name": s.name, "file": str(s.path), "description": s.description},
+        "master": p.master,
+        "coupling": p.coupling,
+        "step": p.step,
+        "stop_time": p.stop,
+        "step_multiples": p.multiples,
+        "start_values": {str(k): v for k, v in p.start_values.items()},
+        "parameter_overrides": {name: p.start_values[Endpoint.parse(name)] for name in o.overrides},
+        "replaced_fmus": {k: str(v) for k, v in o.replace.items()},
+        "events": [{"time": e.time, "set": str(e.target), "value": e.value} for e in p.events],
+        "recorded": list(o.record) or "every output",
+        "output_interval": o.output_interval,
+        "real_time": o.real_time,
+        "versions": versions(),
+    }
+    if p.master == "adaptive":
+        settings.update(rtol=s.rtol, atol=s.atol)
+    return settings
