@@ -12,11 +12,13 @@ from __future__ import annotations
 
 import signal
 import threading
+import warnings
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from time import perf_counter
 
 from quadcosim.orchestrator.engine.execution import Instances
+from quadcosim.orchestrator.errors import QuadcosimWarning
 from quadcosim.orchestrator.fmi.fmu import FmuInfo
 from quadcosim.orchestrator.fmi.slave import Slave
 from quadcosim.orchestrator.results.checks import settling_time
@@ -89,8 +91,10 @@ def _on_interrupt(signum, frame):
 def start_process(job: Job) -> None:
     """The initializer of a local worker process: Ctrl-C stops the run, and `run` then raises
     KeyboardInterrupt instead of a failed row (the FMU may have turned it into an error), so
-    that an interrupted run is left out of the table and the resume runs it."""
+    that an interrupted run is left out of the table and the resume runs it. The runs'
+    QuadcosimWarnings are not shown: the sweep showed them once when it checked its options."""
     signal.signal(signal.SIGINT, _on_interrupt)
+    warnings.simplefilter("ignore", QuadcosimWarning)
     start(job)
 
 
