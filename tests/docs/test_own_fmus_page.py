@@ -13,10 +13,13 @@ from pathlib import Path
 
 import pytest
 
+import quadcosim.quadrotor
 from tests.docs.test_python_api import shape
 from tests.support import c_fmus
 
 PAGE = Path(__file__).resolve().parents[2] / "docs" / "own-fmus.md"
+#: The built-in scenarios' folder, which a warning about one names: `...` on the page.
+SCENARIOS = Path(quadcosim.quadrotor.__file__).parent / "scenarios"
 _FENCE = re.compile(r"^```(\w*)\n(.*?)^```\n", re.MULTILINE | re.DOTALL)
 
 
@@ -54,7 +57,7 @@ def test_the_commands_and_cells_print_what_the_page_shows(folder):
             env = {**os.environ, "PATH": f"{Path(sys.executable).parent}{os.pathsep}{os.environ['PATH']}"}
             done = subprocess.run(["bash", "-ec", code], capture_output=True, text=True, env=env)
             assert done.returncode == 0, f"{code}\n{done.stdout}\n{done.stderr}"
-            printed = done.stdout
+            printed = done.stdout.replace(str(SCENARIOS), "...")
         elif language == "python":
             out = io.StringIO()
             with contextlib.redirect_stdout(out):
