@@ -208,7 +208,7 @@ def test_bad_sweeps_are_user_errors_before_any_run(scenario_file, tmp_path, caps
     cases = [
         (["--param", "controller.nope=1,2"], "has no variable 'nope'"),
         (["--param", "controller.Kp1=a,b"], "controller.Kp1 is Real; 'a' is not one"),
-        (["--param", "controller.Kp1=1,2", "--metric", "nope"], "--metric 'nope': not a numeric column"),
+        (["--param", "controller.Kp1=1,2", "--metric", "nope"], "--metric nope: not a numeric column"),
         (["--param", "controller.Kp1=1,2", "--settling", "controller.Kp1"], "not a recorded Real output"),
         (["--param", "body.phi0=uniform:0:1"], "random parameters need --samples N"),
         (["--param", "controller.Kp1=0.3,0.30"], "the run {'controller.Kp1': 0.3} comes twice"),
