@@ -178,7 +178,8 @@ def test_adaptive_is_refused_with_a_message_when_an_fmu_cannot_roll_back(loop_fm
         execution.run()
     assert str(caught.value) == (
         "master='adaptive' rolls back rejected steps through fmi2GetFMUstate/fmi2SetFMUstate, which lag "
-        "(Stateless.fmu) does not offer (canGetAndSetFMUstate is false); use master='gauss-seidel' or 'jacobi'"
+        "(Stateless.fmu) does not offer (canGetAndSetFMUstate is false); "
+        "use master='gauss-seidel' or 'jacobi'"
     )
     assert (caught.value.option, caught.value.value) == ("master", "adaptive")
     assert all(slave._fmu is None for slave in execution.slaves.values())  # and every instance was freed

@@ -1,7 +1,8 @@
 """A run's result in memory: time, columns with units, checks, settings and the run's figures.
 
 Writers take it (quadcosim/orchestrator/results/files.py: CSV, JSON;
-quadcosim/orchestrator/results/plot.py: PNG); nothing is written unless asked. `result["body.phi"]` is a column, `result.time` the communication points.
+quadcosim/orchestrator/results/plot.py: PNG); nothing is written unless asked. `result["body.phi"]`
+is a column, `result.time` the communication points.
 """
 
 from __future__ import annotations

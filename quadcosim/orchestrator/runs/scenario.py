@@ -66,7 +66,7 @@ class Scenario:
     name: str
     path: Path
     description: str
-    stop_time: float
+    stop_time: float | None  # [s] None: none (a Simulation stepped as far as its user likes)
     step: float
     master: str = "gauss-seidel"
     rtol: float = 1e-4

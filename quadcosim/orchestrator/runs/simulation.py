@@ -105,7 +105,12 @@ class Simulation:
             step_multiples=dict(multiples or {}),
             start_time=start,
         )
-        options = RunOptions(overrides=dict(start_values or {}), origin="start_values", coupling=coupling)
+        options = RunOptions(
+            system=Path(system) if isinstance(system, (str, Path)) else None,  # the settings' source
+            overrides=dict(start_values or {}),
+            origin="start_values",
+            coupling=coupling,
+        )
         checked = checked_system(system, replace, self.library)
         self._assemble(prepare(scenario, options, checked, self.library))
         self._initialize()
