@@ -4,10 +4,11 @@
     result = quadcosim.run("hover-recovery", stop=2.0)   # a Result, in memory
     result["body.phi"], result.time, result.checks
 
-`run`, `scenarios`, `load_scenario`, `load_system`, `Simulation`, `Result`, `UserError` and
-`RunError` are walked through in docs/python-api.md; docs/api.md is their reference, generated
-from their docstrings. They, and `__version__` (importlib.metadata alone takes 20 ms), are
-looked up on first use, so that `import quadcosim` and the command line start fast.
+`run`, `scenarios`, `load_scenario`, `load_system`, `Simulation`, `Result`, `UserError`,
+`RunError` and `QuadcosimWarning` are walked through in docs/python-api.md; docs/api.md is their
+reference, generated from their docstrings. They, and `__version__` (importlib.metadata alone
+takes 20 ms), are looked up on first use, so that `import quadcosim` and the command line start
+fast.
 
 Attributes:
     __version__: the installed quadcosim's version, e.g. "0.1.0" ("0+unknown" in a source tree
@@ -23,6 +24,7 @@ _API = {
     "Result": "quadcosim.orchestrator.results.result",
     "UserError": "quadcosim.orchestrator.errors",
     "RunError": "quadcosim.orchestrator.errors",
+    "QuadcosimWarning": "quadcosim.orchestrator.errors",
 }
 __all__ = ["__version__", *_API]
 

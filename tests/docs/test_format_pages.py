@@ -19,7 +19,7 @@ import pytest
 import quadcosim
 from quadcosim.orchestrator.results.checks import COMMON, KINDS
 from quadcosim.orchestrator.runs import scenario as scenario_reader
-from quadcosim.orchestrator.runs.run import RunOptions, prepare
+from quadcosim.orchestrator.runs.prepare import RunOptions, prepare
 from quadcosim.orchestrator.systems import system_file
 from quadcosim.quadrotor import QUADROTOR
 

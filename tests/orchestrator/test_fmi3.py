@@ -30,7 +30,8 @@ from quadcosim.orchestrator.fmi.fmu import read_fmu
 from quadcosim.orchestrator.fmi.instance import InstanceError, open_instance
 from quadcosim.orchestrator.fmi.instance3 import Fmi3Instance
 from quadcosim.orchestrator.results.files import load_csv
-from quadcosim.orchestrator.runs.run import RunOptions, execute, load_system, prepare
+from quadcosim.orchestrator.runs.prepare import RunOptions, load_system, prepare
+from quadcosim.orchestrator.runs.run import execute
 from quadcosim.orchestrator.runs.scenario import load_scenario
 from quadcosim.orchestrator.runs.single import fmu_run
 from quadcosim.orchestrator.systems.system import (

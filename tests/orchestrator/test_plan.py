@@ -13,7 +13,7 @@ import pytest
 from quadcosim.orchestrator.engine.algorithm import FixedStep
 from quadcosim.orchestrator.engine.execution import Execution
 from quadcosim.orchestrator.engine.plan import Call, Slopes, Step
-from quadcosim.orchestrator.runs.run import RunOptions, load_system
+from quadcosim.orchestrator.runs.prepare import RunOptions, load_system
 from quadcosim.orchestrator.runs.scenario import load_scenario
 from quadcosim.quadrotor import QUADROTOR
 

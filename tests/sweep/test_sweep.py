@@ -18,7 +18,7 @@ from quadcosim.api import load_scenario
 from quadcosim.cli import main
 from quadcosim.orchestrator.results.checks import settling_time
 from quadcosim.orchestrator.results.files import load_csv
-from quadcosim.orchestrator.runs.run import RunOptions
+from quadcosim.orchestrator.runs.prepare import RunOptions
 from quadcosim.quadrotor import QUADROTOR
 from quadcosim.quadrotor.system import ATTITUDE
 from quadcosim.sweep.params import parse_param
@@ -210,7 +210,7 @@ def test_bad_sweeps_are_user_errors_before_any_run(scenario_file, tmp_path, caps
     cases = [
         (["--param", "controller.nope=1,2"], "has no variable 'nope'"),
         (["--param", "controller.Kp1=a,b"], "controller.Kp1 is Real; 'a' is not one"),
-        (["--param", "controller.Kp1=1,2", "--metric", "nope"], "--metric 'nope': not a numeric column"),
+        (["--param", "controller.Kp1=1,2", "--metric", "nope"], "--metric nope: not a numeric column"),
         (["--param", "controller.Kp1=1,2", "--settling", "controller.Kp1"], "not a recorded Real output"),
         (["--param", "body.phi0=uniform:0:1"], "random parameters need --samples N"),
         (["--param", "controller.Kp1=0.3,0.30"], "the run {'controller.Kp1': 0.3} comes twice"),

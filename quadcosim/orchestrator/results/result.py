@@ -37,6 +37,8 @@ class Result:
         error_estimate: with `estimate_error`: method, order, finer_step [s] and max_abs,
             `instance.variable` -> the estimated largest error [its unit]; or failed, why
             ({} when not asked; quadcosim/orchestrator/results/richardson.py).
+        warnings: what the run did that the user may not expect, one line each (each also issued
+            as a QuadcosimWarning when the run was prepared).
     """
 
     name: str
@@ -49,10 +51,8 @@ class Result:
     settings: dict = field(default_factory=dict)
     panels: tuple[Panel, ...] = ()  # the figure's layout; () plots the first outputs
     body: Body | None = None  # how to draw it in 3D (its library's); None: it cannot be
-    #: `--estimate-error` (quadcosim/orchestrator/results/richardson.py): method, order, finer_step [s] and
-    #: max_abs,
-    #: `instance.variable` -> the estimated largest error [its unit]; or failed, why; {} if not asked
-    error_estimate: dict = field(default_factory=dict)
+    error_estimate: dict = field(default_factory=dict)  # with estimate_error; {} if not asked
+    warnings: list[str] = field(default_factory=list)  # one line each
 
     def __getitem__(self, name: str) -> np.ndarray:
         """`result[name]`: a recorded column.

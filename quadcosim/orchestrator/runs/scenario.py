@@ -27,7 +27,7 @@ tests/docs/test_format_pages.py runs, and holds the page to `TOP_KEYS`; in short
 
 A preset is a top-level key that the application's `Library` defines (quadcosim/orchestrator/runs/library.py);
 its value names a choice that expands into start values when the run is prepared (the
-quadrotor's `trim` sets the trim of a movement phase). [parameters] and --set override them.
+quadrotor's `trim` sets the trim of a movement phase). [parameters] and the run's `set` override them.
 """
 
 from __future__ import annotations
@@ -69,7 +69,7 @@ class Scenario:
     name: str
     path: Path
     description: str
-    stop_time: float
+    stop_time: float | None  # [s] None: none (a Simulation stepped as far as its user likes)
     step: float
     master: str = "gauss-seidel"
     rtol: float = 1e-4
