@@ -12,10 +12,19 @@ import math
 class UserError(ValueError):
     """A mistake in what the user gave (file, name, value, wiring): the CLI exits 2 with the message.
 
-    `option`, `value`: the option of the API at fault and the value it was given (None: the
-    mistake is in no one option, or the message names none)."""
+    Attributes:
+        option: the API option at fault (None: the mistake is in no one option).
+        value: the value it was given (None when `option` is).
+    """
 
     def __init__(self, message: str, option: str | None = None, value: object = None):
+        """The error, one line (a wiring check's may list one line per problem).
+
+        Parameters:
+            message: what is wrong, naming the file, variable or value, with API option names.
+            option: the API option at fault, as `quadcosim.run` names it (e.g. "coupling").
+            value: the value that option was given.
+        """
         super().__init__(message)
         self.option, self.value = option, value
 
