@@ -4,6 +4,7 @@ Python never reads it. The C host runs it: tests/interop/test_c_host.py."""
 
 from __future__ import annotations
 
+import subprocess
 import sys
 import sysconfig
 import zipfile
@@ -37,6 +38,19 @@ def test_the_record_names_this_interpreters_libpython_home_stdlib_and_site_packa
     ]
     assert found[4:] == [("path", str(folder)) for folder in package_dirs()]
     assert (Path(found[3][1]) / "os.py").is_file() and Path(found[1][1]).is_file()
+
+
+def test_the_record_is_the_same_after_an_fmu_put_its_resources_first_on_sys_path(tmp_path):
+    """A loaded pythonfmu FMU puts its resources/ (with a copy of pythonfmu's Python package)
+    first on sys.path, and a sweep's worker inherits that sys.path: the record, part of the FMUs'
+    version, must not change with it (it did: the workers rebuilt every FMU, and failed)."""
+    resources = Path(extract(str(ensure_built()["Propulsion"]), str(tmp_path / "fmu"))) / "resources"
+    assert (resources / "pythonfmu" / "__init__.py").is_file()
+    code = "import sys; sys.path.insert(0, sys.argv[1]); import quadcosim.fmus.shim.python as p; "
+    code += "print(p.record())"
+    command = [sys.executable, "-c", code, str(resources)]
+    done = subprocess.run(command, capture_output=True, text=True, check=True)
+    assert done.stdout == record() + "\n"
 
 
 def test_a_python_without_a_shared_libpython_records_why_in_one_line(monkeypatch):

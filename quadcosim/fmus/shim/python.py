@@ -18,6 +18,7 @@ imports (PYTHONPATH: pythonfmu, numpy). `quadcosim env` prints that for the host
 from __future__ import annotations
 
 import functools
+import importlib.metadata
 import importlib.util
 import os
 import sys
@@ -101,15 +102,22 @@ def find_libpython(
 
 
 def package_dirs(packages: Iterable[str] = SLAVE_PACKAGES) -> list[Path]:
-    """The sys.path folders the given packages are imported from, in order, without repeats."""
+    """The site-packages folders the given packages are installed in, in order, without repeats.
+
+    Read from each package's installed distribution, not from sys.path: every pythonfmu FMU a
+    process has loaded puts its resources/ first on sys.path, and resources/ holds a copy of
+    pythonfmu's Python package (without its binaries), which a lookup by import would find there.
+    A child process (a sweep's worker) inherits that sys.path.
+    """
     dirs: dict[Path, None] = {}
     for name in packages:
-        spec = importlib.util.find_spec(name)
-        if spec is None or not spec.submodule_search_locations:
+        try:
+            distribution = importlib.metadata.distribution(name)
+        except importlib.metadata.PackageNotFoundError:
             raise PythonRuntimeError(
                 f"package {name!r}, which the FMUs import, is not installed for {sys.executable}"
-            )
-        dirs[Path(next(iter(spec.submodule_search_locations))).parent] = None
+            ) from None
+        dirs[Path(distribution.locate_file("")).resolve()] = None
     return list(dirs)
 
 
