@@ -3,6 +3,7 @@ through fmpy (and libcosimpy) against components.propulsion.Propulsion."""
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import os
 import random
@@ -196,9 +197,9 @@ def test_archive_holds_binary_sources_and_documentation(fmu, description):
     with zipfile.ZipFile(fmu) as archive:
         names = set(archive.namelist())
         page = archive.read("documentation/index.html").decode()
-        header = archive.read("sources/propulsion_model.h").decode()
+        header = archive.read("sources/model.h").decode()
     assert {"modelDescription.xml", "binaries/linux64/PropulsionNative.so", "sources/propulsion.c",
-            "sources/propulsion_model.h", "documentation/index.html"} <= names
+            "sources/fmu.c", "sources/fmu.h", "sources/model.h", "documentation/index.html"} <= names
     for v in description.modelVariables:
         assert f"<td>{v.name}</td>" in page
         if v.unit:
@@ -262,12 +263,14 @@ def test_description_declares_the_contract(description):
 def test_guid_is_stable_and_follows_the_sources(fmu, description, tmp_path):
     again = build.build_native(tmp_path)
     assert fmpy.read_model_description(str(again)).guid == description.guid
-    table = build.variables(PARAMS)
-    c_source = build.C_SOURCE.read_text()
-    assert build.fmu_guid(c_source, table) == description.guid
-    assert build.fmu_guid(c_source + "\n", table) != description.guid
-    changed = build.variables(PARAMS.replace(V_max=11.0))
-    assert build.fmu_guid(c_source, changed) != description.guid
+    model = build.MODELS["PropulsionNative"]
+    table = build.variables(PARAMS, model)
+    assert build.fmu_guid(model, table) == description.guid
+    edited = tmp_path / model.c_source.name
+    edited.write_text(model.c_source.read_text() + "\n")
+    assert build.fmu_guid(dataclasses.replace(model, c_source=edited), table) != description.guid
+    changed = build.variables(PARAMS.replace(V_max=11.0), model)
+    assert build.fmu_guid(model, changed) != description.guid
 
 
 def test_build_is_skipped_when_up_to_date_and_redone_when_stale(tmp_path):
@@ -404,7 +407,7 @@ STEP_MODE_REJECTIONS = {
     "V3 -inf": (lambda f: f.set(V3=-INF), "V3 = -inf: must be finite"),
     "V_max negative": (lambda f: f.set(V_max=-1.0), "V_max = -1: must be >= 0"),
     "V_max nan": (lambda f: f.set(V_max=NAN), "V_max = nan"),
-    "phase 0": (lambda f: f.set(phase=0), "phase = 0: must be a movement phase 1..8"),
+    "phase 0": (lambda f: f.set(phase=0), "phase = 0: must be in 1..8"),
     "phase 9": (lambda f: f.set(phase=9), "phase = 9"),
     "one bad value of two": (lambda f: f.slave.setReal([f.vr["V1"], f.vr["V2"]], [7.5, NAN]), "V2 = nan"),
     "fixed parameter": (lambda f: f.set(K1=600.0), "K1 is a fixed parameter and cannot be set after init"),
@@ -446,7 +449,7 @@ INIT_MODE_REJECTIONS = {
     "hysteresis negative": (dict(hysteresis=-0.1), "hysteresis = -0.10000000000000001: must be >= 0"),
     "w1_0 nan": (dict(w1_0=NAN), "w1_0 = nan"),
     "w2_0 negative": (dict(w2_0=-5.0), "w2_0 = -5: must be >= 0"),
-    "map model 8": (dict(phase3_model2=8), "phase3_model2 = 8: must be a model 1..7"),
+    "map model 8": (dict(phase3_model2=8), "phase3_model2 = 8: must be in 1..7"),
     "map model 0": (dict(phase1_model1=0), "phase1_model1 = 0"),
     "switching unknown": (dict(switching="fastest"),
                           'switching = "fastest": must be one of phase, speed, interpolated'),

@@ -33,6 +33,7 @@ def between(low: int, high: int) -> Check:
         return None if low <= value <= high else rule
 
     check.rule = rule
+    check.low, check.high = low, high
     return check
 
 
@@ -44,4 +45,5 @@ def one_of(*choices: str) -> Check:
         return None if value in choices else rule
 
     check.rule = rule
+    check.choices = choices
     return check

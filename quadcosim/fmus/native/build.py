@@ -1,15 +1,17 @@
-"""Build PropulsionNative.fmu: the propulsion as a native FMI 2.0 co-simulation FMU written in C.
+"""Build the native twins of our FMUs: FMI 2.0 co-simulation FMUs written in C, no Python needed.
 
-Propulsion.fmu's interface table (quadcosim/fmus/interface/propulsion.py, defaults from
-quadcosim/components/) gives
-everything the FMU declares: modelDescription.xml, the C header propulsion_model.h (value
-references, start values, names, kinds, GUID) that propulsion.c is compiled with, and
-documentation/index.html. Its value references number the table's variables Reals first, then
-Integers, then Strings, each row's variables consecutive: a row `speed{j}` is the C group
-VR_SPEED, its k-th variable (0-based) VR_SPEED + k.
-The table's derivative orders give canInterpolateInputs (the inputs V{i}, ramps within a step)
-and maxOutputDerivativeOrder (the outputs w{i}), which the C code implements for those rows only.
-`python -m quadcosim.fmus.native.build [--out DIR]` builds it; `build_native` does the same from Python.
+PropulsionNative, RigidBodyNative and ControllerNative (`MODELS`). Each is generated from the
+interface table of its pythonfmu block (quadcosim/fmus/interface/, defaults from
+quadcosim/components/), which gives everything the FMU declares: modelDescription.xml, the C
+header model.h (value references, kinds, names, start values, checks, derivative orders, GUID, the
+model's constants) and documentation/index.html. The FMI functions are one C file for all three
+(fmu.c, fmu.h); each model's physics is its own (propulsion.c, rigid_body.c, controller.c),
+following quadcosim/components/ operation for operation.
+Value references number the table's variables Reals first, then Integers, Booleans, Strings, each
+row's variables consecutive: a row `speed{j}` is the C group VR_SPEED, its k-th variable (0-based)
+VR_SPEED + k. The table's derivative orders give canInterpolateInputs and maxOutputDerivativeOrder.
+`python -m quadcosim.fmus.native.build [--out DIR] [MODEL ...]` builds them; `build_native` one
+from Python.
 """
 
 from __future__ import annotations
@@ -17,16 +19,19 @@ from __future__ import annotations
 import argparse
 import hashlib
 import html
+import itertools
+import math
 import os
 import re
 import shutil
 import subprocess
 import sys
 import tempfile
-import textwrap
 import uuid
 import xml.etree.ElementTree as ET
 import zipfile
+from collections.abc import Callable
+from dataclasses import dataclass
 from importlib.metadata import metadata
 from pathlib import Path
 
@@ -35,30 +40,32 @@ import fmpy
 from quadcosim import components
 from quadcosim.cache import cache_dir
 from quadcosim.components import phases
+from quadcosim.components.controller import ANGLE_UNITS
 from quadcosim.components.parameters import DEFAULT_FILE, Parameters, load_parameters
 from quadcosim.components.propulsion import SWITCHING_RULES
+from quadcosim.components.rigid_body import COS_THETA_MIN
 from quadcosim.fmus import interface
-from quadcosim.fmus.interface.propulsion import PROPULSION, ROTORS
-from quadcosim.fmus.interface.table import Row, Variable
+from quadcosim.fmus.interface.checks import non_negative, positive
+from quadcosim.fmus.interface.controller import CONTROLLER
+from quadcosim.fmus.interface.propulsion import PROPULSION
+from quadcosim.fmus.interface.rigid_body import RIGID_BODY
+from quadcosim.fmus.interface.table import Interface, Row, Variable
 from quadcosim.fmus.interface.units import UNITS
 
 HERE = Path(__file__).resolve().parent
-C_SOURCE = HERE / "propulsion.c"
-HEADER_NAME = "propulsion_model.h"
-MODEL_IDENTIFIER = "PropulsionNative"
-#: Files whose change makes the FMU stale: the C code, this build, the table and the defaults' sources.
-SOURCES = (
-    C_SOURCE,
+GLUE = (HERE / "fmu.c", HERE / "fmu.h")  # the FMI functions, shared by every model
+HEADER_NAME = "model.h"
+#: Files whose change makes every FMU stale: the glue, this build, the tables and the defaults' sources.
+COMMON_SOURCES = (
+    *GLUE,
     Path(__file__).resolve(),
     DEFAULT_FILE,
     *sorted(Path(interface.__file__).resolve().parent.glob("*.py")),
     *sorted(Path(components.__file__).resolve().parent.glob("*.py")),
 )
-
-N_ROTORS = len(ROTORS)
 #: Log categories: C enum name, FMI name, what it logs. "logAll" switches every one.
 LOG_CATEGORIES = (
-    ("LOG_EVENTS", "logEvents", "initialization, reset, and every change of a rotor's model"),
+    ("LOG_EVENTS", "logEvents", "initialization, reset, and the model's events (a rotor changing model)"),
     ("LOG_STATUS_DISCARD", "logStatusDiscard", "status queries that return fmi2Discard"),
     ("LOG_STATUS_ERROR", "logStatusError", "calls rejected with fmi2Error, naming the variable and value"),
 )
@@ -71,24 +78,154 @@ KINDS = {
     ("parameter", "fixed"): "KIND_FIXED_PARAMETER",
     ("parameter", "tunable"): "KIND_TUNABLE_PARAMETER",
 }
-TYPE_ORDER = ("Real", "Integer", "String")  # value references are numbered in this order
-#: The rows whose derivatives the C code implements: input rates (ramps) and output rates.
-DERIVATIVE_ROWS = {"input": "V{i}", "output": "w{i}"}
+TYPE_ORDER = ("Real", "Integer", "Boolean", "String")  # value references are numbered in this order
+#: C check of each Real check function of the tables.
+REAL_CHECKS = {positive: "CHECK_POSITIVE", non_negative: "CHECK_NON_NEGATIVE"}
+INT_MIN, INT_MAX = -(2**31), 2**31 - 1
+
+
+def _propulsion_constants(table: tuple[Variable, ...]) -> list[str]:
+    rules = [f"RULE_{rule.upper()}" for rule in SWITCHING_RULES]
+    return [
+        f"#define N_ROTORS {sum(v.row.name == 'w{i}' for v in table)}",
+        f"#define N_MODELS {sum(v.row.name == 'speed{j}' for v in table)}",
+        "/* The switching rules, in the order of the String parameter `switching`'s choices. */",
+        f"typedef enum {{ {', '.join(rules)}, N_RULES }} Rule;",
+    ]
+
+
+def _rigid_body_constants(table: tuple[Variable, ...]) -> list[str]:
+    return [
+        f"#define PI {math.pi!r}  /* math.pi */",
+        f"#define COS_THETA_MIN {COS_THETA_MIN!r}  /* components/rigid_body.py */",
+    ]
+
+
+def _controller_constants(table: tuple[Variable, ...]) -> list[str]:
+    return [
+        "/* Factor from radians to each angle_unit, in the order of its choices (ANGLE_UNITS). */",
+        _c_array("double", "ANGLE_FACTOR", str(len(ANGLE_UNITS)), map(_number, ANGLE_UNITS.values())),
+        *(f"#define PHASE_{name.upper().replace('-', '_')} {phase}" for phase, name in phases.NAMES.items()),
+    ]
+
+
+@dataclass(frozen=True)
+class NativeModel:
+    """One native FMU: its pythonfmu block's interface, its C physics, and what it says of itself."""
+
+    identifier: str  # model identifier and name, e.g. "PropulsionNative"
+    interface: Interface
+    c_source: Path  # the physics
+    description: str  # modelDescription description
+    page: str  # documentation/index.html: what it does (HTML)
+    constants: Callable[[tuple[Variable, ...]], list[str]]  # model.h lines of the model's own constants
+    n_extra: int = 0  # doubles of the model's own state besides the variables
+    feedthrough: bool = False  # outputs depend directly on inputs: evaluated after every set and step
+
+    @property
+    def sources(self) -> tuple[Path, ...]:
+        """The files whose change makes this FMU stale."""
+        return (self.c_source, *COMMON_SOURCES)
+
+
+MODELS = {
+    model.identifier: model
+    for model in (
+        NativeModel(
+            "PropulsionNative", PROPULSION, HERE / "propulsion.c",
+            "Four first-order DC motors switched between the models of Table 5 "
+            "(native C twin of Propulsion.fmu)",
+            """The four DC motors of the quadcosim quadrotor, w' = -a w + K V for each rotor, switched between
+the models (K, a) of Table 5 by the rule <code>switching</code> (<code>phase</code>: the commanded
+movement phase picks each rotor's model; <code>speed</code>: the model whose operating speed is nearest
+the rotor's, with hysteresis; <code>interpolated</code>: K and a linear in speed). At the start of each
+step each rotor picks its model, then advances exactly: with V clamped to [0, V_max] and
+w_ss = K V / a, w &larr; max(w_ss + (w - w_ss) exp(-a h), 0). Outputs have no direct feedthrough.
+Inputs can be interpolated: given the rate of V (<code>fmi2SetRealInputDerivatives</code>, order 1)
+the voltage is a ramp over the step, clamped, and the step is exact under it; the input then moves
+along its ramp and keeps its rate until another is set. <code>fmi2GetRealOutputDerivatives</code>
+(order 1) gives w' = -a w + K clamp(V) now, with the model the next step starts with.
+Native C twin of the pythonfmu <code>Propulsion.fmu</code>; source in <code>sources/</code>.""",
+            _propulsion_constants,
+        ),
+        NativeModel(
+            "RigidBodyNative", RIGID_BODY, HERE / "rigid_body.c",
+            "Newton-Euler rigid body of the quadrotor, quaternion attitude by RK4 substeps "
+            "(native C twin of RigidBody.fmu)",
+            """The rigid body of the quadcosim quadrotor (Norouzi Ghazbi et al., Eqs. 9-27 as corrected in
+docs/model.md): thrust b w<sup>2</sup> along body z, drag, rotor torques, gyroscopic and reaction
+terms of the rotors. The attitude is a unit quaternion integrated by RK4 substeps of at most
+<code>max_substep</code>; Euler angles (psi unwrapped) and Euler rates are outputs. Rotor speeds are
+held over a step (their jump gives the reaction impulse on r), or, given their rates
+(<code>fmi2SetRealInputDerivatives</code>, order 1), are ramps within it.
+<code>fmi2GetRealOutputDerivatives</code> (order 1) gives every output's time derivative now.
+No direct feedthrough. The operations are those of quadcosim/components/rigid_body.py in the same
+order. Native C twin of the pythonfmu <code>RigidBody.fmu</code>; source in <code>sources/</code>.""",
+            _rigid_body_constants,
+            n_extra=13 + 4,  # the state (x, v, quaternion, body rates), and the speeds of the last step
+        ),
+        NativeModel(
+            "ControllerNative", CONTROLLER, HERE / "controller.c",
+            "PD attitude controller through the virtual inputs, with mixing and clamping "
+            "(native C twin of Controller.fmu)",
+            """The PD attitude controller of the quadcosim quadrotor (Norouzi Ghazbi et al., Eqs. 28-30,
+Table 7): U1 = k (Kp1 (phi_ref - phi) - Kd1 phi_dot) + U1_ff, likewise U2 on theta and U3 on psi
+(k converts radians to <code>angle_unit</code>), U4 = U4_trim + U4_ff; the voltages are the mix of U
+clamped to [0, V_max]; the movement phase follows the references and offsets unless
+<code>phase_cmd</code> sets it. U4_trim is a parameter whose start value is the trim of
+quadcosim/components/trim.py, computed when the FMU is built. Algebraic: the outputs depend directly
+on the inputs. Inputs can be interpolated (they move along their ramps over a step), and
+<code>fmi2GetRealOutputDerivatives</code> (order 1) gives the voltages' and virtual inputs' rates.
+Native C twin of the pythonfmu <code>Controller.fmu</code>; source in <code>sources/</code>.""",
+            _controller_constants,
+            feedthrough=True,
+        ),
+    )
+}  # fmt: skip
+DEFAULT_MODEL = "PropulsionNative"
+#: The propulsion's physics (kept for callers that knew only it).
+C_SOURCE = MODELS[DEFAULT_MODEL].c_source
 
 
 class NativeBuildError(RuntimeError):
     """The native FMU cannot be built; the message names the compiler or file at fault."""
 
 
-def variables(params: Parameters) -> tuple[Variable, ...]:
-    """The FMU's variables in value-reference order: Propulsion's, Reals, Integers, then Strings."""
-    table = PROPULSION.table(params).variables
+def native_model(name: str) -> NativeModel:
+    """The native model called `name` (a key of MODELS); NativeBuildError naming the known ones."""
+    try:
+        return MODELS[name]
+    except KeyError:
+        raise NativeBuildError(f"no native model {name!r} (known: {', '.join(MODELS)})") from None
+
+
+def _check_of(variable: Variable) -> str | None:
+    """Why the C code cannot check `variable` as the table does, or None."""
+    check = variable.check
+    if check is None or (variable.type == "Real" and check in REAL_CHECKS):
+        return None if variable.type != "String" else "a String needs a one_of check"
+    if variable.type == "Integer" and hasattr(check, "low"):
+        return None
+    if variable.type == "String" and hasattr(check, "choices"):
+        return None
+    return f"no C check for {check.rule!r}"
+
+
+def variables(params: Parameters, model: NativeModel | None = None) -> tuple[Variable, ...]:
+    """The FMU's variables in value-reference order: the table's, Reals, Integers, Booleans, Strings."""
+    model = model or MODELS[DEFAULT_MODEL]
+    table = model.interface.table(params).variables
     other = sorted({v.type for v in table} - set(TYPE_ORDER))
     if other:
-        raise NativeBuildError(f"variable table: the C code has no {', '.join(other)} variables")
+        raise NativeBuildError(f"variable table of {model.identifier}: the C code has no "
+                               f"{', '.join(other)} variables")
     for variable in table:
-        if variable.derivative_order and DERIVATIVE_ROWS.get(variable.causality) != variable.row.name:
-            raise NativeBuildError(f"variable table: the C code has no derivatives of {variable.name}")
+        problem = _check_of(variable)
+        if problem:
+            raise NativeBuildError(f"variable table of {model.identifier}: {variable.name}: {problem}")
+        if variable.derivative_order and variable.type != "Real":
+            raise NativeBuildError(f"variable table of {model.identifier}: {variable.name} is not a Real "
+                                   "and cannot have derivatives")
     return tuple(sorted(table, key=lambda v: TYPE_ORDER.index(v.type)))  # stable: rows stay together
 
 
@@ -111,21 +248,26 @@ def _number(value: float | int) -> str:
     return repr(float(value)) if isinstance(value, float) else str(value)
 
 
+def _xml_value(variable: Variable, value) -> str:
+    if variable.type == "Boolean":
+        return "true" if value else "false"
+    return value if variable.type == "String" else _number(value)
+
+
 def _dependencies(table: tuple[Variable, ...], names) -> str:
     """ModelStructure dependency list: 1-based indices of `names`, in increasing order."""
     index = {variable.name: k for k, variable in enumerate(table, start=1)}
     return " ".join(str(k) for k in sorted(index[name] for name in names))
 
 
-def model_description(table: tuple[Variable, ...], guid: str) -> str:
+def model_description(model: NativeModel, table: tuple[Variable, ...], guid: str) -> str:
     """modelDescription.xml of the FMU."""
     about = metadata("quadcosim")
     root = ET.Element("fmiModelDescription", {
         "fmiVersion": "2.0",
-        "modelName": MODEL_IDENTIFIER,
+        "modelName": model.identifier,
         "guid": guid,
-        "description": "Four first-order DC motors switched between the models of Table 5 "
-                       "(native C twin of Propulsion.fmu)",
+        "description": model.description,
         "author": about["Author"],
         "version": about["Version"],
         "license": about.get("License-Expression") or about["License"],
@@ -134,7 +276,7 @@ def model_description(table: tuple[Variable, ...], guid: str) -> str:
         "numberOfEventIndicators": "0",
     })
     cosim = ET.SubElement(root, "CoSimulation", {
-        "modelIdentifier": MODEL_IDENTIFIER,
+        "modelIdentifier": model.identifier,
         "needsExecutionTool": "false",
         "canHandleVariableCommunicationStepSize": "true",
         "canInterpolateInputs": str(bool(_with_derivatives(table, "input"))).lower(),
@@ -147,7 +289,9 @@ def model_description(table: tuple[Variable, ...], guid: str) -> str:
         "canSerializeFMUstate": "true",
         "providesDirectionalDerivative": "false",
     })
-    ET.SubElement(ET.SubElement(cosim, "SourceFiles"), "File", {"name": C_SOURCE.name})
+    files = ET.SubElement(cosim, "SourceFiles")
+    for name in (GLUE[0].name, model.c_source.name):
+        ET.SubElement(files, "File", {"name": name})
     units = ET.SubElement(root, "UnitDefinitions")
     for name in sorted({variable.unit for variable in table} - {None}):
         ET.SubElement(ET.SubElement(units, "Unit", {"name": name}), "BaseUnit",
@@ -168,7 +312,7 @@ def model_description(table: tuple[Variable, ...], guid: str) -> str:
             typed["unit"] = variable.unit
         start = _start(variable)
         if start is not None:
-            typed["start"] = start if variable.type == "String" else _number(start)
+            typed["start"] = _xml_value(variable, start)
         for key, value in (("min", variable.minimum), ("max", variable.maximum)):
             if value is not None:
                 typed[key] = _number(value)
@@ -191,35 +335,76 @@ def _c_string(text: str) -> str:
 
 
 def _c_array(kind: str, name: str, size: str, items) -> str:
-    """A static const C array, several items a line (items contain no spaces)."""
-    body = textwrap.fill(", ".join(items), width=100, initial_indent="    ", subsequent_indent="    ",
-                         break_long_words=False, break_on_hyphens=False)
+    """A static const C array, several items a line; at least one item (C has no empty arrays):
+    0 when there are none."""
+    lines, line = [], ""
+    for item in list(items) or ["0"]:
+        if line and len(line) + len(item) + 2 > 96:
+            lines.append(line + ",")
+            line = ""
+        line = f"{line}, {item}" if line else item
+    body = "\n".join(f"    {text}" for text in [*lines, line])
     return f"static const {kind} {name}[{size}] = {{\n{body}\n}};\n"
 
 
-def c_header(table: tuple[Variable, ...], guid: str) -> str:
-    """propulsion_model.h: the table as C (value references, kinds, names, starts, enums)."""
+def _integer_range(variable: Variable) -> tuple[int, int]:
+    """The range of an Integer: its check's, else its declared min and max, else any int."""
+    if variable.check is not None:
+        return variable.check.low, variable.check.high
+    low, high = variable.minimum, variable.maximum
+    return (INT_MIN if low is None else int(low)), (INT_MAX if high is None else int(high))
+
+
+def _rule(variable: Variable) -> str | None:
+    """The rule a value of `variable` must follow: its check's, or the range of an Integer output."""
+    if variable.check is not None:
+        return variable.check.rule
+    if variable.type == "Integer" and (variable.minimum, variable.maximum) != (None, None):
+        return "must be in {}..{}".format(*_integer_range(variable))
+    return None
+
+
+def _rate_unit(unit: str | None) -> str:
+    """The unit of a rate of a variable in `unit`: V -> V/s, rad/s -> rad/s2."""
+    if unit is None:
+        return "1/s"
+    return unit[:-2] + "/s2" if unit.endswith("/s") else unit + "/s"
+
+
+def _size(count: int) -> str:
+    return str(max(count, 1))
+
+
+def c_header(model: NativeModel, table: tuple[Variable, ...], guid: str) -> str:
+    """model.h: the table as C (value references, kinds, names, starts, checks, the model's constants)."""
     by_type = {kind: [v for v in table if v.type == kind] for kind in TYPE_ORDER}
+    first = dict(zip(TYPE_ORDER, itertools.accumulate((len(by_type[t]) for t in TYPE_ORDER), initial=0)))
     groups: dict[Row, list[int]] = {}  # row -> the value references of its variables
     for vr, variable in enumerate(table):
         groups.setdefault(variable.row, []).append(vr)
+    macros = [macro(row) for row in groups]
+    if len(set(macros)) != len(macros):
+        raise NativeBuildError(f"variable table of {model.identifier}: two rows give the C group "
+                               f"{next(m for m in macros if macros.count(m) > 1)}")
+    strings = by_type["String"]
+    max_choices = max((len(v.check.choices) for v in strings), default=1)
     lines = [
-        f"/* {HEADER_NAME}: written by quadcosim/fmus/native/build.py from its variable table; "
-        "do not edit. */",
-        "#ifndef PROPULSION_MODEL_H",
-        "#define PROPULSION_MODEL_H",
+        f"/* {HEADER_NAME} of {model.identifier}: written by quadcosim/fmus/native/build.py from its "
+        "variable table; do not edit. */",
+        "#ifndef MODEL_H",
+        "#define MODEL_H",
         "",
         f"#define MODEL_GUID {_c_string(guid)}",
-        f"#define N_ROTORS {N_ROTORS}",
-        f"#define N_MODELS {sum(macro(v.row) == 'SPEED' for v in table)}",
-        f"#define N_PHASES {len(phases.PHASES)}",
         f"#define N_VARIABLES {len(table)}",
         f"#define N_REALS {len(by_type['Real'])}  /* Reals have value references 0 .. N_REALS-1 */",
-        f"#define VR_FIRST_INTEGER {len(by_type['Real'])}",
-        f"#define N_INTEGERS {len(by_type['Integer'])}",
+        *(line for kind in TYPE_ORDER[1:] for line in (
+            f"#define VR_FIRST_{kind.upper()} {first[kind]}",
+            f"#define N_{kind.upper()}S {len(by_type[kind])}")),
+        f"#define N_EXTRA {model.n_extra}  /* doubles of the model's own state */",
+        f"#define FEEDTHROUGH {int(model.feedthrough)}  /* outputs depend directly on inputs */",
+        f"#define N_PHASES {len(phases.PHASES)}",
         "",
-        "/* First value reference of each group; the group's k-th variable (0-based) is VR_<group> + k.",
-        "   phaseP_modelI is VR_PHASE_MODEL + (P-1)*N_ROTORS + (I-1). */",
+        "/* First value reference of each group; the group's k-th variable (0-based) is VR_<group> + k. */",
     ]
     for row, vrs in groups.items():
         names = [table[vr].name for vr in vrs]
@@ -227,39 +412,63 @@ def c_header(table: tuple[Variable, ...], guid: str) -> str:
         unit = f" [{row.unit}]" if row.unit else ""
         lines.append(f"#define VR_{macro(row)} {vrs[0]}  /* {span}{unit}, {row.type} {row.causality} */")
     kinds = sorted(set(KINDS.values()), key=list(KINDS.values()).index)
-    rules = [f"RULE_{rule.upper()}" for rule in SWITCHING_RULES]
     lines += [
         "",
         "/* Which states allow setting a variable (modelDescription causality and variability). */",
         f"typedef enum {{ {', '.join(kinds)} }} Kind;",
-        "/* The switching rules, as the String parameter `switching` names them. */",
-        f"typedef enum {{ {', '.join(rules)}, N_RULES }} Rule;",
+        "/* The checks of Real values besides being finite (the interface table's). */",
+        f"typedef enum {{ CHECK_NONE, {', '.join(REAL_CHECKS.values())} }} Check;",
         "/* Log categories; \"logAll\" stands for all of them. */",
         f"typedef enum {{ {', '.join(c for c, _, _ in LOG_CATEGORIES)}, N_CATEGORIES }} Category;",
-        f"#define RULE_START RULE_{next(v.start for v in table if v.name == 'switching').upper()}",
         "",
         _c_array("char *const", "VARIABLE_NAMES", "N_VARIABLES", (_c_string(v.name) for v in table)),
         _c_array("Kind", "VARIABLE_KIND", "N_VARIABLES",
                  (KINDS[v.causality, v.variability] for v in table)),
+        "/* The rule a refused value breaks (the table's check), or NULL. */",
+        _c_array("char *const", "CHECK_RULE", "N_VARIABLES",
+                 (_c_string(_rule(v)) if _rule(v) else "NULL" for v in table)),
         "/* Start values by value reference; outputs (calculated at initialization) hold 0 here. */",
         _c_array("double", "REAL_START", "N_REALS",
                  (_number(0.0 if _start(v) is None else _start(v)) for v in by_type["Real"])),
-        _c_array("int", "INTEGER_START", "N_INTEGERS",
+        _c_array("Check", "REAL_CHECK", "N_REALS",
+                 (REAL_CHECKS.get(v.check, "CHECK_NONE") for v in by_type["Real"])),
+        _c_array("char *const", "RATE_UNIT", "N_REALS",
+                 (_c_string(_rate_unit(v.unit)) for v in by_type["Real"])),
+        _c_array("int", "INTEGER_START", _size(len(by_type["Integer"])),
                  (_number(0 if _start(v) is None else _start(v)) for v in by_type["Integer"])),
+        "/* The range an Integer set must lie in. */",
+        _c_array("int", "INTEGER_LOW", _size(len(by_type["Integer"])),
+                 (_c_int(_integer_range(v)[0]) for v in by_type["Integer"])),
+        _c_array("int", "INTEGER_HIGH", _size(len(by_type["Integer"])),
+                 (_c_int(_integer_range(v)[1]) for v in by_type["Integer"])),
+        _c_array("int", "BOOLEAN_START", _size(len(by_type["Boolean"])),
+                 (str(int(bool(_start(v)))) for v in by_type["Boolean"])),
+        "/* Strings take one of their choices; a String variable holds the index of its choice. */",
+        f"#define MAX_CHOICES {max_choices}",
+        _c_array("int", "STRING_START", _size(len(strings)),
+                 (str(v.check.choices.index(v.start)) for v in strings)),
+        _c_array("int", "N_CHOICES", _size(len(strings)), (str(len(v.check.choices)) for v in strings)),
+        _c_array("char *const", "STRING_CHOICES", f"{_size(len(strings))}][MAX_CHOICES",
+                 ("{" + ", ".join(map(_c_string, v.check.choices)) + "}" for v in strings)),
         "/* Inputs: the order of input derivatives taken; outputs: of output derivatives given; else 0. */",
         _c_array("int", "DERIVATIVE_ORDER", "N_VARIABLES", (str(v.derivative_order) for v in table)),
-        *(f"#define {macro} {_c_string(', '.join(v.name for v in _with_derivatives(table, causality)))}"
-          for macro, causality in (("INTERPOLATED", "input"), ("DIFFERENTIATED", "output"))),
-        _c_array("char *const", "RULE_NAMES", "N_RULES", map(_c_string, SWITCHING_RULES)),
+        *(f"#define {name} {_c_string(', '.join(v.name for v in _with_derivatives(table, causality)))}"
+          for name, causality in (("INTERPOLATED", "input"), ("DIFFERENTIATED", "output"))),
         _c_array("char *const", "CATEGORY_NAMES", "N_CATEGORIES",
                  (_c_string(name) for _, name, _ in LOG_CATEGORIES)),
+        f"/* The constants of {model.c_source.name}. */",
+        *model.constants(table),
         "#endif",
         "",
     ]
     return "\n".join(lines)
 
 
-def documentation(table: tuple[Variable, ...]) -> str:
+def _c_int(value: int) -> str:
+    return "(-2147483647 - 1)" if value == INT_MIN else str(value)
+
+
+def documentation(model: NativeModel, table: tuple[Variable, ...]) -> str:
     """documentation/index.html: what the FMU does and its variables with units."""
     rows = "\n".join(
         "<tr>" + "".join(f"<td>{html.escape(str(cell))}</td>" for cell in (
@@ -267,20 +476,10 @@ def documentation(table: tuple[Variable, ...]) -> str:
             "" if _start(v) is None else _start(v), v.unit or "-", v.description)) + "</tr>"
         for v in table)
     return f"""<!DOCTYPE html>
-<html lang="en"><head><meta charset="utf-8"><title>{MODEL_IDENTIFIER}</title></head>
+<html lang="en"><head><meta charset="utf-8"><title>{model.identifier}</title></head>
 <body>
-<h1>{MODEL_IDENTIFIER}</h1>
-<p>The four DC motors of the quadcosim quadrotor, w' = -a w + K V for each rotor, switched between
-the models (K, a) of Table 5 by the rule <code>switching</code> (<code>phase</code>: the commanded
-movement phase picks each rotor's model; <code>speed</code>: the model whose operating speed is nearest
-the rotor's, with hysteresis; <code>interpolated</code>: K and a linear in speed). At the start of each
-step each rotor picks its model, then advances exactly: with V clamped to [0, V_max] and
-w_ss = K V / a, w &larr; max(w_ss + (w - w_ss) exp(-a h), 0). Outputs have no direct feedthrough.
-Inputs can be interpolated: given the rate of V (<code>fmi2SetRealInputDerivatives</code>, order 1)
-the voltage is a ramp over the step, clamped, and the step is exact under it; the input then moves
-along its ramp and keeps its rate until another is set. <code>fmi2GetRealOutputDerivatives</code>
-(order 1) gives w' = -a w + K clamp(V) now, with the model the next step starts with.
-Native C twin of the pythonfmu <code>Propulsion.fmu</code>; source in <code>sources/</code>.</p>
+<h1>{model.identifier}</h1>
+<p>{model.page}</p>
 <table border="1">
 <tr><th>name</th><th>type</th><th>causality</th><th>variability</th><th>start</th><th>unit</th>
 <th>description</th></tr>
@@ -290,32 +489,39 @@ Native C twin of the pythonfmu <code>Propulsion.fmu</code>; source in <code>sour
 """
 
 
-def fmu_guid(c_source: str, table: tuple[Variable, ...]) -> str:
-    """GUID from a hash of the C source, the header and the description: changes only with them."""
-    text = c_source + c_header(table, "") + model_description(table, "")
+def _c_sources(model: NativeModel) -> dict[str, str]:
+    """The hand-written C files of the FMU by name: the glue and the physics."""
+    return {path.name: path.read_text(encoding="utf-8") for path in (*GLUE, model.c_source)}
+
+
+def fmu_guid(model: NativeModel, table: tuple[Variable, ...]) -> str:
+    """GUID from a hash of the C sources, the header and the description: changes only with them."""
+    text = "".join(_c_sources(model).values()) + c_header(model, table, "")
+    text += model_description(model, table, "")
     digest = hashlib.sha256(text.encode("utf-8")).hexdigest()
-    return "{" + str(uuid.uuid5(uuid.NAMESPACE_URL, f"quadcosim/{MODEL_IDENTIFIER}/{digest}")) + "}"
+    return "{" + str(uuid.uuid5(uuid.NAMESPACE_URL, f"quadcosim/{model.identifier}/{digest}")) + "}"
 
 
-def _compile(source_dir: Path, library: Path) -> None:
-    """Compile sources/propulsion.c into `library` with $CC (default gcc), warnings as errors."""
+def _compile(model: NativeModel, source_dir: Path, library: Path) -> None:
+    """Compile the C files of sources/ into `library` with $CC (default gcc), warnings as errors."""
     compiler = os.environ.get("CC", "gcc")
     if shutil.which(compiler) is None:
         raise NativeBuildError(f"C compiler {compiler!r} not found: install gcc or set CC to a C compiler")
     headers = Path(fmpy.__file__).parent / "c-code"
     command = [
         compiler, "-shared", "-fPIC", "-O2", "-Wall", "-Wextra", "-Werror", "-std=c99",
-        # no fused multiply-add: the same roundings as quadcosim/components/propulsion.py
+        # no fused multiply-add: the same roundings as quadcosim/components/
         "-ffp-contract=off",
         "-fvisibility=hidden",  # export the fmi2 functions only
-        "-I", str(headers), "-I", str(source_dir), "-o", str(library), str(source_dir / C_SOURCE.name), "-lm",
+        "-I", str(headers), "-I", str(source_dir), "-o", str(library),
+        str(source_dir / GLUE[0].name), str(source_dir / model.c_source.name), "-lm",
     ]
     library.parent.mkdir(parents=True)
     result = subprocess.run(command, capture_output=True, text=True)
     if result.returncode != 0 or result.stderr.strip():
         lines = result.stderr.strip().splitlines() or [f"exit status {result.returncode}"]
         first = next((line for line in lines if "error" in line), lines[0])
-        raise NativeBuildError(f"{compiler} could not compile {C_SOURCE}: {first}")
+        raise NativeBuildError(f"{compiler} could not compile {model.c_source}: {first}")
 
 
 def _zip(root: Path, fmu: Path) -> None:
@@ -329,53 +535,62 @@ def _zip(root: Path, fmu: Path) -> None:
     os.replace(partial, fmu)
 
 
-def is_up_to_date(fmu: Path) -> bool:
+def is_up_to_date(fmu: Path, model: NativeModel | None = None) -> bool:
     """True when `fmu` exists and is newer than every source it is built from."""
-    return fmu.exists() and fmu.stat().st_mtime > max(source.stat().st_mtime for source in SOURCES)
+    model = model or MODELS[DEFAULT_MODEL]
+    return fmu.exists() and fmu.stat().st_mtime > max(source.stat().st_mtime for source in model.sources)
 
 
-def default_out() -> Path:
-    """The folder of the per-user cache the FMU is built in by default."""
-    return cache_dir() / "build" / MODEL_IDENTIFIER
+def default_out(name: str = DEFAULT_MODEL) -> Path:
+    """The folder of the per-user cache the FMU `name` is built in by default."""
+    return cache_dir() / "build" / name
 
 
-def build_native(out_dir: Path | str | None = None) -> Path:
-    """Build `out_dir`/PropulsionNative.fmu unless it is newer than its sources; returns its path.
+def build_native(out_dir: Path | str | None = None, name: str = DEFAULT_MODEL) -> Path:
+    """Build `out_dir`/`name`.fmu (a key of MODELS) unless it is newer than its sources; returns its path.
 
-    Default folder: `default_out()`.
+    Default folder: `default_out(name)`.
     """
-    out_dir = default_out() if out_dir is None else Path(out_dir)
-    fmu = out_dir / f"{MODEL_IDENTIFIER}.fmu"
-    if is_up_to_date(fmu):
+    model = native_model(name)
+    out_dir = default_out(name) if out_dir is None else Path(out_dir)
+    fmu = out_dir / f"{model.identifier}.fmu"
+    if is_up_to_date(fmu, model):
         return fmu
-    table = variables(load_parameters())
-    c_source = C_SOURCE.read_text(encoding="utf-8")
-    guid = fmu_guid(c_source, table)
+    table = variables(load_parameters(), model)
+    guid = fmu_guid(model, table)
     out_dir.mkdir(parents=True, exist_ok=True)
-    with tempfile.TemporaryDirectory(prefix="propulsion-native-") as tmp:
+    with tempfile.TemporaryDirectory(prefix="native-fmu-") as tmp:
         root = Path(tmp)
         sources = root / "sources"
         sources.mkdir()
-        (sources / C_SOURCE.name).write_text(c_source, encoding="utf-8")
-        (sources / HEADER_NAME).write_text(c_header(table, guid), encoding="utf-8")
-        library = f"{MODEL_IDENTIFIER}{fmpy.sharedLibraryExtension}"
-        _compile(sources, root / "binaries" / fmpy.platform / library)
-        (root / "modelDescription.xml").write_text(model_description(table, guid), encoding="utf-8")
+        for file_name, text in _c_sources(model).items():
+            (sources / file_name).write_text(text, encoding="utf-8")
+        (sources / HEADER_NAME).write_text(c_header(model, table, guid), encoding="utf-8")
+        library = f"{model.identifier}{fmpy.sharedLibraryExtension}"
+        _compile(model, sources, root / "binaries" / fmpy.platform / library)
+        (root / "modelDescription.xml").write_text(model_description(model, table, guid), encoding="utf-8")
         (root / "documentation").mkdir()
-        (root / "documentation" / "index.html").write_text(documentation(table), encoding="utf-8")
+        (root / "documentation" / "index.html").write_text(documentation(model, table), encoding="utf-8")
         _zip(root, fmu)
     return fmu
 
 
+def build_all(out_dir: Path | str | None = None) -> dict[str, Path]:
+    """Build every native FMU (into `out_dir`, default each one's `default_out`); name -> path."""
+    return {name: build_native(out_dir, name) for name in MODELS}
+
+
 def main(argv: list[str] | None = None) -> int:
-    """`python -m quadcosim.fmus.native.build [--out DIR]`: build the FMU, print its path."""
+    """`python -m quadcosim.fmus.native.build [--out DIR] [MODEL ...]`: build the FMUs, print their paths."""
     parser = argparse.ArgumentParser(
         prog="python -m quadcosim.fmus.native.build", description=__doc__.splitlines()[0]
     )
-    parser.add_argument("--out", type=Path, help=f"output folder (default {default_out()})")
+    parser.add_argument("models", nargs="*", metavar="MODEL", help=f"of {', '.join(MODELS)} (default: all)")
+    parser.add_argument("--out", type=Path, help="output folder (default: each one's in the cache)")
     args = parser.parse_args(argv)
     try:
-        print(build_native(args.out))
+        for name in args.models or MODELS:
+            print(build_native(args.out, name))
     except NativeBuildError as error:
         print(f"error: {error}", file=sys.stderr)
         return 2
