@@ -1,0 +1,83 @@
+"""A pythonfmu slave class driven in-process and its native twin driven through fmpy, side by side:
+the same calls to both, and every output and output derivative of each (tests/fmus/test_native_*)."""
+
+from __future__ import annotations
+
+import math
+import sys
+from pathlib import Path
+
+from tests.support.fmus_host import Instance
+
+
+class PythonSlave:
+    """A slave class of quadcosim/fmus/slaves/ as the FMU runs it, without FMI in between."""
+
+    def __init__(self, cls, **values):
+        self.slave = cls(instance_name="python")
+        self.slave.setup_experiment(0.0)
+        self.slave.enter_initialization_mode()
+        self.set(**values)
+        self.slave.exit_initialization_mode()
+        self.partner = {self.slave.interpolated[k]: vr for vr, k in self.slave._rate_of.items()}
+        self.time = 0.0
+
+    def set(self, **values) -> None:
+        for name, value in values.items():
+            self.slave._set(name, value)
+        assert not self.slave.errors, self.slave.errors
+
+    def set_rates(self, **rates) -> None:
+        self.slave._set_rates([self.partner[n] for n in rates], list(rates.values()))
+
+    def step(self, h: float) -> None:
+        assert self.slave.do_step(self.time, h)
+        self.time += h
+
+    def get(self, *names) -> list:
+        return [self.slave._output(n) for n in names]
+
+    def derivatives(self, *names) -> list[float]:
+        values = self.slave._derivatives()
+        return [values[n] for n in names]
+
+
+class NativeFmu(Instance):
+    """A native FMU through fmpy, with the calls of PythonSlave."""
+
+    def __init__(self, path: Path, **values):
+        super().__init__(path, "native")
+        self.fmu.setupExperiment(startTime=0.0)
+        self.fmu.enterInitializationMode()
+        self.set(**values)
+        self.fmu.exitInitializationMode()
+
+    def set_rates(self, **rates) -> None:
+        refs = [self.variables[n].valueReference for n in rates]
+        self.fmu.setRealInputDerivatives(refs, [1] * len(refs), list(rates.values()))
+
+    def step(self, h: float) -> None:
+        assert super().step(h) == 0, self.messages
+
+    def derivatives(self, *names) -> list[float]:
+        refs = [self.variables[n].valueReference for n in names]
+        return list(self.fmu.getRealOutputDerivatives(refs, [1] * len(refs)))
+
+
+#: Relative difference allowed where the arithmetic is not the same (Python's math.hypot is its own,
+#: not the C library's); values within the smallest normal double of each other count as equal.
+RELATIVE = 1e-12
+
+
+def differences(names, python: list, native: list, inexact=()) -> list[str]:
+    """The values that differ: those named in `inexact` by more than RELATIVE (of the larger), the
+    others in any bit (the sign of a zero included; two NaNs are the same)."""
+    found = []
+    for name, a, b in zip(names, python, native):
+        same = a == b and math.copysign(1.0, a) == math.copysign(1.0, b)
+        if same or (math.isnan(a) and math.isnan(b)):
+            continue
+        if name in inexact and abs(a - b) <= max(RELATIVE * max(abs(a), abs(b)), sys.float_info.min):
+            continue
+        found.append(f"{name}: python {a!r}, native {b!r}")
+    return found
