@@ -1,13 +1,12 @@
-"""RigidBodyNative, the C twin of RigidBody.fmu (quadcosim/fmus/native/rigid_body.c): its
-description against the pythonfmu block's, every output and output derivative against the Python
-slave (components.rigid_body) per step on random states, inputs, rates and parameters, its
-refusals, its state, and the hover recovery with it in place of the pythonfmu body."""
+"""RigidBodyNative, the C twin of RigidBody.fmu (quadcosim/fmus/native/rigid_body.c): every
+output and output derivative against the Python slave (components.rigid_body) per step on random
+states, inputs, rates and parameters, its refusals, its state, and the hover recovery with it in
+place of the pythonfmu body (its description against the pythonfmu block's: test_native_loop.py)."""
 
 from __future__ import annotations
 
 import math
 
-import fmpy
 import pytest
 from fmpy.fmi1 import FMICallException
 from hypothesis import HealthCheck, given, settings
@@ -15,7 +14,6 @@ from hypothesis import strategies as st
 
 import quadcosim
 from quadcosim.components.parameters import load_parameters
-from quadcosim.fmus.build import ensure_built
 from quadcosim.fmus.native.build import build_native
 from quadcosim.fmus.slaves.rigid_body import RigidBody
 from tests.support.fmus_host import OK, Instance
@@ -30,11 +28,6 @@ OUTPUTS = ("x", "y", "z", "phi", "theta", "psi", "vx", "vy", "vz", "p", "q", "r"
 @pytest.fixture(scope="module")
 def fmu(tmp_path_factory):
     return build_native(tmp_path_factory.mktemp("native"), "RigidBodyNative")
-
-
-@pytest.fixture(scope="module")
-def pythonfmu():
-    return ensure_built()["RigidBody"]
 
 
 def _scaled(name: str, low: float = 0.5, high: float = 2.0):
@@ -76,7 +69,8 @@ def compare(python, native, where: str) -> None:
 
 
 @settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
-@given(values=PARAMETERS, w0=st.tuples(SPEED, SPEED, SPEED, SPEED), steps=st.lists(STEP, min_size=1, max_size=6))
+@given(values=PARAMETERS, w0=st.tuples(SPEED, SPEED, SPEED, SPEED),
+       steps=st.lists(STEP, min_size=1, max_size=6))
 def test_every_output_and_derivative_is_the_python_slaves_bit_for_bit(fmu, values, w0, steps):
     start = {**values, **dict(zip(W, w0))}
     python, native = PythonSlave(RigidBody, **start), NativeFmu(fmu, **start)
@@ -93,24 +87,6 @@ def test_every_output_and_derivative_is_the_python_slaves_bit_for_bit(fmu, value
             compare(python, native, f"after step {k}")
     finally:
         native.free()
-
-
-def test_description_is_the_pythonfmu_blocks(fmu, pythonfmu):
-    native, python = fmpy.read_model_description(str(fmu)), fmpy.read_model_description(str(pythonfmu))
-    ours = {v.name: v for v in native.modelVariables}
-    theirs = {v.name: v for v in python.modelVariables}
-    assert sorted(ours) == sorted(theirs)
-    for name, v in theirs.items():
-        mine = ours[name]
-        assert (mine.type, mine.causality, mine.variability, mine.unit) == (
-            v.type, v.causality, v.variability, v.unit), name
-        if v.causality != "output":
-            assert mine.start == v.start or float(mine.start) == float(v.start), name
-    for capability in ("canGetAndSetFMUstate", "canSerializeFMUstate", "canInterpolateInputs",
-                       "maxOutputDerivativeOrder", "canHandleVariableCommunicationStepSize"):
-        assert getattr(native.coSimulation, capability) == getattr(python.coSimulation, capability), capability
-    assert sorted(u.variable.name for u in native.outputs) == sorted(u.variable.name for u in python.outputs)
-    assert all(u.dependencies == [] for u in native.outputs)  # no direct feedthrough
 
 
 REFUSALS = {  # values set at initialization, and the rule each breaks
@@ -150,8 +126,8 @@ def test_fixed_parameters_and_outputs_cannot_be_set_while_stepping(fmu):
     native = NativeFmu(fmu)
     try:
         native.step(0.001)
-        for values, fragment in ((dict(m=1.2), "m is a fixed parameter"), (dict(ground=True), "ground is a fixed"),
-                                 (dict(x=1.0), "x is an output")):
+        for values, fragment in ((dict(m=1.2), "m is a fixed parameter"),
+                                 (dict(ground=True), "ground is a fixed"), (dict(x=1.0), "x is an output")):
             with pytest.raises(FMICallException):
                 native.set(**values)
             assert any(fragment in m for _, _, m in native.messages), (fragment, native.messages)

@@ -42,7 +42,11 @@ static Body body_of(const ModelData *d)
     return P;
 }
 
-/* state_from_euler: the state from position, ZYX Euler angles, velocity and body rates. */
+/* The initial values x0..r0 are consecutive, in the order of state_from_euler's arguments. */
+typedef char initial_values_are_consecutive[VR_R0 - VR_X0 == 11 ? 1 : -1];
+
+/* state_from_euler: the state from position, ZYX Euler angles, velocity and body rates (the 12
+   values from v[0], in that order). */
 static void state_from_euler(const double *v, double s[N_STATE])
 {
     double c1 = cos(0.5 * v[3]), s1 = sin(0.5 * v[3]);
