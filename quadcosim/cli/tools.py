@@ -13,15 +13,16 @@ def cmd_build(args) -> int:
     from ..fmus.build import build, ensure_built
 
     if args.native and args.fmi == 3:
-        raise UserError("--native: the C propulsion is an FMI 2.0 FMU; build it without --fmi 3")
+        raise UserError("--native: the native FMUs are FMI 2.0 FMUs; build them without --fmi 3")
     paths = build(args.out, force=True, fmi=args.fmi) if args.out else ensure_built(fmi=args.fmi)
     for name, path in paths.items():
         print(f"{name:12s} {path}")
     if args.native:
-        from ..fmus.native.build import NativeBuildError, build_native
+        from ..fmus.native.build import MODELS, NativeBuildError, build_native
 
         try:
-            print(f"{'Native':12s} {build_native(args.out)}")
+            for name in MODELS:
+                print(f"{name:16s} {build_native(args.out, name)}")
         except NativeBuildError as error:
             raise UserError(f"--native: {error}") from None
     return 0

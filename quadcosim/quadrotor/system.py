@@ -3,7 +3,9 @@
     controller --V1..V4, phase--> propulsion --w1..w4--> body --attitude, rates--> controller
 
 Its instances name our FMUs `quadcosim:Controller`, `quadcosim:Propulsion` and
-`quadcosim:RigidBody` (built on first use); the wiring and start values are the file's.
+`quadcosim:RigidBody` (built on first use); the wiring and start values are the file's. The
+library also holds their native C twins `quadcosim:ControllerNative`, `quadcosim:PropulsionNative`
+and `quadcosim:RigidBodyNative`, built when a system names one.
 """
 
 from __future__ import annotations
@@ -28,26 +30,29 @@ WIRING = tuple(tuple(pair) for pair in tomllib.loads(SYSTEM_FILE.read_text())["c
 
 
 def our_fmus() -> Mapping[str, Path]:
-    """Our FMUs by name ("Controller", "Propulsion", "RigidBody", and "PropulsionNative" when a
-    C compiler builds it), built first where missing or out of date."""
+    """Our FMUs by name ("Controller", "Propulsion", "RigidBody", and their native twins
+    "ControllerNative", "PropulsionNative", "RigidBodyNative" when a C compiler builds them),
+    built first where missing or out of date."""
     from ..fmus.build import ensure_built
 
     return BuiltFmus(ensure_built())
 
 
 class BuiltFmus(dict):
-    """The pythonfmu FMUs, and the native propulsion built only when a system names it."""
+    """The pythonfmu FMUs, and each native twin built only when a system names it."""
 
     def __missing__(self, name: str) -> Path:
-        if name != "PropulsionNative":
-            raise KeyError(name)
-        from ..fmus.native.build import build_native
+        from ..fmus.native.build import MODELS, build_native
 
-        self[name] = build_native()
+        if name not in MODELS:
+            raise KeyError(name)
+        self[name] = build_native(name=name)
         return self[name]
 
     def __contains__(self, name: object) -> bool:
-        return name == "PropulsionNative" or super().__contains__(name)
+        from ..fmus.native.build import MODELS
+
+        return name in MODELS or super().__contains__(name)
 
 
 def default_system(fmus: Mapping[str, Path] | None = None) -> System:

@@ -273,7 +273,11 @@ def test_build_writes_the_three_fmus(tmp_path, capsys):
         "RigidBody.fmu",
     ]
     assert main(["build", "--out", str(tmp_path / "n"), "--native"]) == 0
-    assert (tmp_path / "n" / "PropulsionNative.fmu").is_file()
+    assert sorted(p.name for p in (tmp_path / "n").glob("*Native.fmu")) == [
+        "ControllerNative.fmu",
+        "PropulsionNative.fmu",
+        "RigidBodyNative.fmu",
+    ]
 
 
 def test_an_unwritable_output_place_is_a_user_mistake():

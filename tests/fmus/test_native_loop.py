@@ -12,6 +12,7 @@ import pytest
 import quadcosim
 from quadcosim.fmus.build import ensure_built
 from quadcosim.fmus.native.build import build_all
+from quadcosim.quadrotor.system import SYSTEM_FILE
 
 SCENARIO_FOLDER = Path(quadcosim.__file__).parent / "quadrotor" / "scenarios"
 SCENARIOS = sorted(p.stem for p in SCENARIO_FOLDER.glob("*.toml"))
@@ -59,3 +60,20 @@ def test_the_all_native_loop_is_the_pythonfmu_loop(natives, scenario):
         assert abs(a - b).max() <= TOLERANCE * max(1.0, abs(a).max()), column
         if not column.endswith("gyro_torque"):
             assert a.tobytes() == b.tobytes(), column
+
+
+def test_a_system_file_names_the_natives_from_the_library(tmp_path):
+    """`quadcosim:ControllerNative`, `quadcosim:PropulsionNative`, `quadcosim:RigidBodyNative` in
+    a system file: built on first use, the same run as the pythonfmu blocks'."""
+    text = SYSTEM_FILE.read_text()
+    for python_name, native_name in TWINS.items():
+        text = text.replace(f'fmu = "quadcosim:{python_name}"', f'fmu = "quadcosim:{native_name}"')
+    assert text.count("Native") == 3
+    system = tmp_path / "natives.toml"
+    system.write_text(text)
+    reference = quadcosim.run("hover-recovery", stop=1.0)
+    native = quadcosim.run("hover-recovery", stop=1.0, system=system)
+    assert native.complete, native.error
+    for column, a in reference.columns.items():
+        if not column.endswith("gyro_torque"):
+            assert a.tobytes() == native.columns[column].tobytes(), column
