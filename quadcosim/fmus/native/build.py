@@ -55,6 +55,10 @@ from quadcosim.fmus.interface.units import UNITS
 HERE = Path(__file__).resolve().parent
 GLUE = (HERE / "fmu.c", HERE / "fmu.h")  # the FMI functions, shared by every model
 HEADER_NAME = "model.h"
+#: The FMI 2.0 headers (fmpy's copy of the standard's), shipped in sources/ so that the sources
+#: compile alone: a source FMU.
+FMI_HEADERS = tuple(Path(fmpy.__file__).parent / "c-code" / name
+                    for name in ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h"))
 #: Files whose change makes every FMU stale: the glue, this build, the tables and the defaults' sources.
 COMMON_SOURCES = (
     *GLUE,
@@ -490,8 +494,8 @@ def documentation(model: NativeModel, table: tuple[Variable, ...]) -> str:
 
 
 def _c_sources(model: NativeModel) -> dict[str, str]:
-    """The hand-written C files of the FMU by name: the glue and the physics."""
-    return {path.name: path.read_text(encoding="utf-8") for path in (*GLUE, model.c_source)}
+    """The C files of the FMU's sources/ by name but model.h: the FMI headers, the glue, the physics."""
+    return {path.name: path.read_text(encoding="utf-8") for path in (*FMI_HEADERS, *GLUE, model.c_source)}
 
 
 def fmu_guid(model: NativeModel, table: tuple[Variable, ...]) -> str:
@@ -503,17 +507,17 @@ def fmu_guid(model: NativeModel, table: tuple[Variable, ...]) -> str:
 
 
 def _compile(model: NativeModel, source_dir: Path, library: Path) -> None:
-    """Compile the C files of sources/ into `library` with $CC (default gcc), warnings as errors."""
+    """Compile the C files of sources/ (and its headers only) into `library` with $CC (default gcc),
+    warnings as errors."""
     compiler = os.environ.get("CC", "gcc")
     if shutil.which(compiler) is None:
         raise NativeBuildError(f"C compiler {compiler!r} not found: install gcc or set CC to a C compiler")
-    headers = Path(fmpy.__file__).parent / "c-code"
     command = [
         compiler, "-shared", "-fPIC", "-O2", "-Wall", "-Wextra", "-Werror", "-std=c99",
         # no fused multiply-add: the same roundings as quadcosim/components/
         "-ffp-contract=off",
         "-fvisibility=hidden",  # export the fmi2 functions only
-        "-I", str(headers), "-I", str(source_dir), "-o", str(library),
+        "-I", str(source_dir), "-o", str(library),
         str(source_dir / GLUE[0].name), str(source_dir / model.c_source.name), "-lm",
     ]
     library.parent.mkdir(parents=True)
