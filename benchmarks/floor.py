@@ -127,10 +127,13 @@ class Instance:
 
 
 class Floor:
-    """The three instances, initialised as by the master, with the arrays of the twelve calls."""
+    """The three instances, initialised as by the master, with the arrays of the twelve calls.
 
-    def __init__(self):
-        p = prepared()
+    `replace`: instance -> another FMU for it (the native twins), as `quadcosim run --replace`.
+    """
+
+    def __init__(self, replace: dict[str, Path] | None = None):
+        p = prepared(replace=replace)
         values = start_values(p)
         self.instances = {name: Instance(name, info, values[name]) for name, info in p.checked.infos.items()}
         ctrl, prop, body = (self.instances[name] for name in ("controller", "propulsion", "body"))
@@ -240,9 +243,9 @@ class Floor:
 
 
 @contextmanager
-def fresh_floor():
-    """A Floor of three new instances, freed afterwards."""
-    floor = Floor()
+def fresh_floor(replace: dict[str, Path] | None = None):
+    """A Floor of three new instances (`replace`: as Floor's), freed afterwards."""
+    floor = Floor(replace)
     try:
         yield floor
     finally:
@@ -255,9 +258,9 @@ def run_floor() -> dict:
         return floor.run()
 
 
-def run_c_floor() -> dict:
-    """One 10 s run of the floor loop in C."""
-    with fresh_floor() as floor:
+def run_c_floor(replace: dict[str, Path] | None = None) -> dict:
+    """One 10 s run of the floor loop in C (`replace`: as Floor's)."""
+    with fresh_floor(replace) as floor:
         return floor.run_c()
 
 
