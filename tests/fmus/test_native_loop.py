@@ -44,8 +44,13 @@ def test_each_description_declares_the_pythonfmu_blocks_variables_and_capabiliti
                        "maxOutputDerivativeOrder", "canHandleVariableCommunicationStepSize"):
         assert getattr(native.coSimulation, capability) == getattr(python.coSimulation, capability), (
             capability)
-    outputs = {u.variable.name: sorted(d.name for d in u.dependencies) for u in native.outputs}
-    assert outputs == {u.variable.name: sorted(d.name for d in u.dependencies) for u in python.outputs}
+    for unknowns in ("outputs", "initialUnknowns"):
+        ours, theirs = ({u.variable.name: sorted(d.name for d in u.dependencies)
+                         for u in getattr(md, unknowns)} for md in (native, python))
+        if python_name == "Propulsion" and unknowns == "initialUnknowns":
+            assert all(set(ours[name]) <= set(theirs[name]) for name in theirs)  # exactly those it reads
+        else:
+            assert ours == theirs, unknowns
 
 
 @pytest.mark.parametrize("scenario", SCENARIOS)

@@ -125,6 +125,9 @@ class NativeModel:
     constants: Callable[[tuple[Variable, ...]], list[str]]  # model.h lines of the model's own constants
     n_extra: int = 0  # doubles of the model's own state besides the variables
     feedthrough: bool = False  # outputs depend directly on inputs: evaluated after every set and step
+    # InitialUnknowns: exactly the table's init_depends (which then name every parameter an output
+    # reads at initialization), or those and, as the pythonfmu blocks declare, every parameter
+    exact_initial_dependencies: bool = False
 
     @property
     def sources(self) -> tuple[Path, ...]:
@@ -151,6 +154,7 @@ along its ramp and keeps its rate until another is set. <code>fmi2GetRealOutputD
 (order 1) gives w' = -a w + K clamp(V) now, with the model the next step starts with.
 Native C twin of the pythonfmu <code>Propulsion.fmu</code>; source in <code>sources/</code>.""",
             _propulsion_constants,
+            exact_initial_dependencies=True,
         ),
         NativeModel(
             "RigidBodyNative", RIGID_BODY, HERE / "rigid_body.c",
@@ -324,10 +328,13 @@ def model_description(model: NativeModel, table: tuple[Variable, ...], guid: str
     structure = ET.SubElement(root, "ModelStructure")
     outputs = ET.SubElement(structure, "Outputs")
     initial = ET.SubElement(structure, "InitialUnknowns")
+    exact = model.exact_initial_dependencies
+    parameters = [v.name for v in table if v.causality == "parameter" and not exact]
     for variable in table:  # in index order, as ModelStructure must be
         if variable.causality == "output":
             index = _dependencies(table, [variable.name])
-            for parent, names in ((outputs, variable.depends), (initial, variable.init_depends)):
+            known = dict.fromkeys((*variable.init_depends, *parameters))
+            for parent, names in ((outputs, variable.depends), (initial, known)):
                 dependencies = _dependencies(table, names)
                 ET.SubElement(parent, "Unknown", {"index": index, "dependencies": dependencies})
     ET.indent(root)
