@@ -1,6 +1,7 @@
-"""The three native FMUs as FMUs: fmpy's validation and fmutool's check pass, and each is a source
+"""The three native FMUs as FMUs: fmpy's validation and fmutool's check pass; each is a source
 FMU: the files its modelDescription lists under SourceFiles, compiled alone from the extracted
-sources/ with `gcc -Wall -Werror -std=c99`, run as the binary it ships, bit for bit."""
+sources/ with `gcc -Wall -Werror -std=c99`, run as the binary it ships, bit for bit; and valgrind
+finds no error in their whole lives, several in one process."""
 
 from __future__ import annotations
 
@@ -62,3 +63,25 @@ def test_the_extracted_sources_alone_compile_and_run_as_the_shipped_binary(nativ
     assert shipped.dtype.names == compiled.dtype.names and len(shipped) == 51
     for column in shipped.dtype.names:
         assert np.asarray(shipped[column]).tobytes() == np.asarray(compiled[column]).tobytes(), column
+
+
+@pytest.mark.skipif(not (shutil.which("valgrind") and shutil.which("gcc")), reason="needs valgrind, gcc")
+def test_valgrind_finds_no_error_over_whole_lives_several_times_in_one_process(natives, tmp_path):
+    """tests/support/native_host.c: instantiate, a refused value, steps under a rate, a state saved,
+    restored, serialized, deserialized and freed, free, dlclose; three rounds of the three FMUs."""
+    host = tmp_path / "native_host"
+    headers = Path(fmpy.__file__).parent / "c-code"
+    source = Path(__file__).parents[1] / "support" / "native_host.c"
+    done = subprocess.run(["gcc", "-Wall", "-Werror", "-std=c99", "-g", "-I", str(headers), "-o", str(host),
+                           str(source), "-ldl", "-lm"], capture_output=True, text=True)  # fmt: skip
+    assert done.returncode == 0, done.stderr
+    arguments = []
+    for name, fmu in natives.items():
+        unzipped = Path(fmpy.extract(str(fmu), unzipdir=str(tmp_path / name)))
+        library = unzipped / "binaries" / fmpy.platform / f"{name}{fmpy.sharedLibraryExtension}"
+        arguments += [str(library), fmpy.read_model_description(str(fmu)).guid]
+    command = ["valgrind", "--error-exitcode=99", "--leak-check=full",
+               "--errors-for-leak-kinds=definite,indirect,possible", str(host), "3", *arguments]  # fmt: skip
+    result = subprocess.run(command, capture_output=True, text=True)
+    assert result.returncode == 0, result.stderr[-3000:]
+    assert "ERROR SUMMARY: 0 errors" in result.stderr, result.stderr[-3000:]
