@@ -48,13 +48,14 @@ class Row:
     maximum: float | None = None  # modelDescription max
     depends: tuple[str, ...] = ()  # outputs: the inputs they depend on directly, while stepping
     # outputs: the inputs and parameters they depend on at initialization (default: `depends`); the
-    # pythonfmu FMUs declare every parameter besides, the native one exactly these
+    # pythonfmu FMUs and the native rigid body and controller declare every parameter besides, the
+    # native propulsion exactly these
     init_depends: tuple[str, ...] | None = None
     index: Mapping[str, Sequence[int]] = field(default_factory=dict)  # index name -> its values
     source: str = ""  # where the start values come from, e.g. "Table 4"
     # Real inputs: the order of input derivatives quadcosim/components/ step exactly with (a ramp: 1); Real
     # outputs: the order of time derivatives quadcosim/components/ give exactly. An FMU declares them only
-    # where its library implements the calls: the native propulsion, and the pythonfmu FMUs built
+    # where its library implements the calls: the native twins, and the pythonfmu FMUs built
     # with the library of quadcosim/fmus/shim/ in front of pythonfmu 0.7.0's (which answers both with
     # fmi2Error)
     derivative_order: int = 0

@@ -1,1 +1,2 @@
-"""The propulsion as a native FMI 2.0 co-simulation FMU in C (PropulsionNative.fmu); see build.py."""
+"""The three blocks as native FMI 2.0 co-simulation FMUs in C (PropulsionNative.fmu,
+RigidBodyNative.fmu, ControllerNative.fmu), generated from their interface tables; see build.py."""
