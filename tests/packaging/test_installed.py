@@ -32,6 +32,7 @@ PACKAGE_DATA = (
     "quadcosim/components/data/parameters.toml",
     "quadcosim/quadrotor/scenarios/*.toml",
     "quadcosim/fmus/native/*.c",
+    "quadcosim/fmus/native/*.h",
     "quadcosim/interop/c_host/*.c",
     "quadcosim/verification/templates/*.j2",
 )
