@@ -16,8 +16,7 @@ from quadcosim.components.parameters import GAIN_FIELDS, load_parameters
 from quadcosim.fmus.interface.controller import INPUTS
 from quadcosim.fmus.native.build import build_native
 from quadcosim.fmus.slaves.controller import Controller
-from tests.support.fmus_host import OK, Instance
-from tests.support.twins import NativeFmu, PythonSlave, differences
+from tests.support.twins import NativeFmu, PythonSlave, differences, refuses_as_python
 
 PARAMS = load_parameters()
 INPUT_NAMES = tuple(name for name, *_ in INPUTS)
@@ -84,23 +83,7 @@ REFUSALS = {  # values set, and the rule each breaks (the interface table's, as 
 
 @pytest.mark.parametrize("name", REFUSALS)
 def test_a_refused_value_names_the_variable_and_the_python_rule_and_changes_nothing(fmu, name):
-    value, rule = REFUSALS[name]
-    python = Controller(instance_name="python")
-    python._set(name, value)
-    assert python.errors[name].endswith("finite" if rule == "must be finite" else rule)
-    native = Instance(fmu)
-    try:
-        native.fmu.setupExperiment(startTime=0.0)
-        native.fmu.enterInitializationMode()
-        before = native.get(*OUTPUTS, "phase")
-        with pytest.raises(FMICallException):
-            native.set(**{name: value})
-        assert any(f"{name} = " in m and rule in m for _, _, m in native.messages), native.messages
-        assert native.get(*OUTPUTS, "phase") == before
-        native.fmu.exitInitializationMode()
-        assert native.step(0.01) == OK
-    finally:
-        native.free()
+    refuses_as_python(Controller, fmu, name, *REFUSALS[name], (*OUTPUTS, "phase"))
 
 
 def test_tunable_parameters_change_the_outputs_at_once_and_fixed_ones_are_refused(fmu):

@@ -16,8 +16,7 @@ import quadcosim
 from quadcosim.components.parameters import load_parameters
 from quadcosim.fmus.native.build import build_native
 from quadcosim.fmus.slaves.rigid_body import RigidBody
-from tests.support.fmus_host import OK, Instance
-from tests.support.twins import NativeFmu, PythonSlave, differences
+from tests.support.twins import NativeFmu, PythonSlave, differences, refuses_as_python
 
 PARAMS = load_parameters()
 W = ("w1", "w2", "w3", "w4")
@@ -102,24 +101,7 @@ REFUSALS = {  # values set at initialization, and the rule each breaks
 
 @pytest.mark.parametrize("name", REFUSALS)
 def test_a_refused_value_names_the_variable_and_the_python_rule_and_changes_nothing(fmu, name):
-    value, rule = REFUSALS[name]
-    python = RigidBody(instance_name="python")
-    python._set(name, value)
-    assert python.errors[name].endswith("finite" if rule == "must be finite" else rule)
-    native = Instance(fmu)
-    try:
-        native.fmu.setupExperiment(startTime=0.0)
-        native.fmu.enterInitializationMode()
-        before = native.get(*OUTPUTS)
-        with pytest.raises(FMICallException):
-            native.set(**{name: value})
-        assert any(f"{name} = " in m and rule in m for _, _, m in native.messages), native.messages
-        assert native.get(*OUTPUTS) == before
-        native.fmu.exitInitializationMode()
-        native.set(w1=400.0)
-        assert native.step(0.01) == OK
-    finally:
-        native.free()
+    refuses_as_python(RigidBody, fmu, name, *REFUSALS[name], OUTPUTS, w1=400.0)
 
 
 def test_fixed_parameters_and_outputs_cannot_be_set_while_stepping(fmu):

@@ -7,7 +7,10 @@ import math
 import sys
 from pathlib import Path
 
-from tests.support.fmus_host import Instance
+import pytest
+from fmpy.fmi1 import FMICallException
+
+from tests.support.fmus_host import OK, Instance
 
 
 class PythonSlave:
@@ -81,3 +84,27 @@ def differences(names, python: list, native: list, inexact=()) -> list[str]:
             continue
         found.append(f"{name}: python {a!r}, native {b!r}")
     return found
+
+
+def refuses_as_python(slave_class, fmu, name: str, value, rule: str, watched: tuple, **inputs) -> None:
+    """The native twin `fmu` refuses `name = value` as the pythonfmu block's slave does (its error
+    ends with `rule`): fmi2Error with a message naming the variable and the rule, the `watched`
+    values unchanged; after it, the instance initialises and steps (with `inputs` set) as usual."""
+    python = slave_class(instance_name="python")
+    python._set(name, value)
+    assert python.errors[name].endswith("finite" if rule == "must be finite" else rule)
+    native = Instance(fmu)
+    try:
+        native.fmu.setupExperiment(startTime=0.0)
+        native.fmu.enterInitializationMode()
+        before = native.get(*watched)
+        with pytest.raises(FMICallException):
+            native.set(**{name: value})
+        assert any(f"{name} = " in m and rule in m for _, _, m in native.messages), native.messages
+        assert native.get(*watched) == before
+        native.fmu.exitInitializationMode()
+        if inputs:
+            native.set(**inputs)
+        assert native.step(0.01) == OK
+    finally:
+        native.free()
