@@ -62,10 +62,11 @@ def measure(tree: Path, keywords: dict, kernel: str, cpu: int) -> dict:
     return json.loads(done.stdout.strip().splitlines()[-1])
 
 
-def compare(before: Path, after: Path, rounds: int, cpu: int) -> dict:
+def compare(before: Path, after: Path, rounds: int, cpu: int, names: list[str]) -> dict:
     """Variant -> {"before": best round, "after": best round, "ratio", "same_results"}."""
     found = {}
-    for name, (keywords, kernel) in VARIANTS.items():
+    for name in names:
+        keywords, kernel = VARIANTS[name]
         runs = {"before": [], "after": []}
         for _ in range(rounds):
             for side, tree in (("before", before), ("after", after)):
@@ -87,8 +88,11 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--rounds", type=int, default=5, help="runs of each variant per tree (default 5)")
     parser.add_argument("--cpu", type=int, default=max(os.sched_getaffinity(0)), help="the CPU to pin to")
     parser.add_argument("--out", type=Path, default=Path(__file__).with_name("before_after.json"))
+    parser.add_argument("--variant", action="append", choices=list(VARIANTS), dest="variants",
+                        help="run only this variant (repeatable; default: all)")  # fmt: skip
     args = parser.parse_args(argv)
-    found = compare(args.before.resolve(), args.after.resolve(), args.rounds, args.cpu)
+    names = args.variants or list(VARIANTS)
+    found = compare(args.before.resolve(), args.after.resolve(), args.rounds, args.cpu, names)
     load = os.getloadavg()
     document = {"before": str(args.before), "after": str(args.after), "rounds": args.rounds,
                 "cpu": args.cpu, "load_average": load, "steps": STEPS, "variants": found}  # fmt: skip
