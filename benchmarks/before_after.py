@@ -4,7 +4,7 @@
 
 BEFORE and AFTER are source trees of this project (e.g. `git worktree add /tmp/before c44151c`).
 Each variant (the hover recovery, 10 s at 1 ms, under each master and coupling, on the compiled
-kernel and on the Python path) runs in a fresh process of each tree in turn, `--rounds` times,
+kernel and on the Python path; the adaptive master from a first step of 1 ms) runs in a fresh process of each tree in turn, `--rounds` times,
 pinned to one CPU; a run's cost is the CPU time of its stepping loop per step, read through the
 public API's progress reports, and each tree's figure is its best round (other programs on the
 machine only ever add). Beside the costs it says whether the two trees' results are the same bit
@@ -29,6 +29,7 @@ VARIANTS = {
     "gauss-seidel, derivatives": ({"master": "gauss-seidel", "coupling": "derivatives"}, "auto"),
     "gauss-seidel, Python path": ({"master": "gauss-seidel"}, "off"),
     "jacobi, derivatives, Python path": ({"master": "jacobi", "coupling": "derivatives"}, "off"),
+    "adaptive": ({"master": "adaptive"}, "auto"),
 }
 STEPS = 10_000
 #: Run in the tree's own interpreter process: prints {"cpu_us", "wall_us", "digest"}.
