@@ -6,12 +6,13 @@ BEFORE and AFTER are source trees of this project (e.g. `git worktree add /tmp/b
 a tree of the layout before quadcosim/ held every subpackage needs a folder that links them in).
 Each variant (the hover recovery, 10 s at 1 ms, under each master and coupling, on the compiled
 kernel and on the Python path; the adaptive master from a first step of 1 ms) runs in a fresh
-process of each tree in turn, `--rounds` times, pinned to one CPU; a run's cost is the CPU time of its stepping loop per step, read through the
-public API's progress reports, and each tree's figure is its best round (other programs on the
-machine only ever add). Beside the costs it says whether the two trees' results are the same bit
-for bit: a SHA-256 of the time and every recorded column of each run. Only the public API
-(`quadcosim.run`) is used, so any two versions compare. Writes a JSON file (default
-benchmarks/before_after.json) and prints a table with the ratios after / before.
+process of each tree in turn, `--rounds` times, pinned to one CPU; a run's cost is the CPU time
+of its stepping loop per step, read through the public API's progress reports, and each tree's
+figure is its best round (other programs on the machine only ever add). Beside the costs it says
+whether the two trees' results are the same bit for bit: a SHA-256 of the time and every
+recorded column of each run. Only the public API (`quadcosim.run`) is used, so any two versions
+compare. Writes a JSON file (default benchmarks/before_after.json) and prints a table with the
+ratios after / before.
 """
 
 from __future__ import annotations
