@@ -195,17 +195,29 @@ static double span_of(const qc_op *op, double h, int64_t left) {
 }
 
 /* One macro step from t, the phase's operations in order; 0, or the failed status. The clock is
-   read once before the step and once after each FMI call: each call's time is from the reading
-   before it to the one after it (the copies between two calls, a few ns, go to the second), and
-   *clock is the last reading. */
+   read before the step, at each change of instance between two operations and after the last one:
+   an instance's time is that of each run of its operations, its calls and the copies into its
+   input buffers (a few ns). A Gauss-Seidel step of three instances reads it 5 times, not once per
+   call (13): a reading costs about 25 ns, as much as a call of a native FMU. *clock is the last
+   reading. */
 static int32_t macro_step(qc_run *r, double t, int64_t *clock) {
     const int64_t n = r->n;
     const int64_t left = r->n_steps < 0 ? INT64_MAX : r->n_steps - n;
     const double h = r->step;
     int64_t last = now_ns();
-    for (int64_t k = r->phases[n % r->period]; k < r->phases[n % r->period + 1]; k++) {
+    int32_t timed = -1; /* the instance the time since `last` goes to (none before the first op) */
+    int status = 0;
+    int64_t k = r->phases[n % r->period];
+    for (const int64_t phase_end = r->phases[n % r->period + 1]; k < phase_end && status <= 1; k++) {
         const qc_op *op = &r->ops[k];
-        int status = 0;
+        if (op->slave != timed) {
+            if (timed >= 0) {
+                const int64_t now = now_ns();
+                r->time_ns[timed] += now - last;
+                last = now;
+            }
+            timed = op->slave;
+        }
         switch (op->kind) {
         case OP_COPY_REAL:
             ((double *)op->values)[op->target_index] = ((const double *)op->source)[op->source_index];
@@ -251,17 +263,12 @@ static int32_t macro_step(qc_run *r, double t, int64_t *clock) {
         default:
             status = 3;
         }
-        const int64_t now = now_ns();
-        r->time_ns[op->slave] += now - last;
-        last = now;
-        if (status > 1) {
-            r->failed_op = k;
-            *clock = last;
-            return status;
-        }
     }
-    *clock = last;
-    return 0;
+    *clock = now_ns();
+    if (timed >= 0) r->time_ns[timed] += *clock - last;
+    if (status <= 1) return 0;
+    r->failed_op = k - 1;
+    return status;
 }
 
 /* Step until one of the limits; see the top of this file. */
