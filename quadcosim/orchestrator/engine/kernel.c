@@ -151,15 +151,14 @@ static int64_t now_ns(void) {
     return (int64_t)ts.tv_sec * 1000000000 + ts.tv_nsec;
 }
 
+/* The row of the point t: its time, then the parts. memcpy, not a loop of bytes: -O2 leaves such a
+   loop a byte at a time, ~65 ns a 252-byte row of the quadrotor, a sixth of the loop on the
+   native FMUs. */
 static void write_row(qc_run *r, double t) {
     char *row = r->block + r->row * r->row_size;
-    const char *time = (const char *)&t;
-    for (int k = 0; k < 8; k++) row[k] = time[k];
-    for (int64_t p = 0; p < r->n_parts; p++) {
-        const char *from = (const char *)r->parts[p].source;
-        char *to = row + r->parts[p].offset;
-        for (int64_t b = 0; b < r->parts[p].size; b++) to[b] = from[b];
-    }
+    memcpy(row, &t, sizeof t);
+    for (int64_t p = 0; p < r->n_parts; p++)
+        memcpy(row + r->parts[p].offset, r->parts[p].source, (size_t)r->parts[p].size);
 }
 
 /* The Strings fmi2GetString left in values[0..n-1] copied into `texts`; values then point there.
