@@ -2,7 +2,8 @@
 
    calls[k] is one FMI call of the step, in the master's order; the doSteps (k = 0, 3, 7) take
    (t, h), the others (value references, count, values). No status check, no timer, no copy.
-   floor_times makes the same loop from step `first` with each call timed: ns[(n - first) * n_calls + k]. */
+   floor_times makes the same loop from step `first` with each call timed: ns[(n - first) * n_calls + k].
+   clock_ns: the cost of one reading of the clock our kernel reads (CLOCK_MONOTONIC), over n readings. */
 
 #include <stddef.h>
 #include <stdint.h>
@@ -46,4 +47,12 @@ void floor_times(const call *calls, int n_calls, double h, long first, long step
             ns[(n - first) * n_calls + k] = now_ns() - t0;
         }
     }
+}
+
+double clock_ns(long n) {
+    int64_t sum = 0;
+    const int64_t began = now_ns();
+    for (long k = 0; k < n; k++) sum += now_ns();
+    const int64_t spent = now_ns() - began;
+    return sum == 0 ? 0.0 : (double)spent / (double)n; /* sum read: the readings are not optimised away */
 }

@@ -40,7 +40,9 @@ def libtbb() -> Path:
 class Ecos:
     """The exported archive and the environment Ecos runs in, made once for all rounds."""
 
-    def __init__(self, folder: Path):
+    def __init__(self, folder: Path, replace: dict[str, Path] | None = None):
+        """`folder`: where the archive is written; `replace`: instance -> another FMU for it (the
+        native twins), as `quadcosim export-ssp --replace`."""
         if importlib.util.find_spec("ecospy") is None:
             raise EcosUnavailable("ecospy is not installed (pip install -e '.[test]')")
         self.env = dict(os.environ)
@@ -49,10 +51,12 @@ class Ecos:
         )
         self.archive = folder / f"{SCENARIO}.ssp"
         command = [sys.executable, "-m", "quadcosim", "export-ssp", str(self.archive), "--scenario", SCENARIO]
+        for instance, fmu in (replace or {}).items():
+            command += ["--replace", f"{instance}={fmu}"]
         done = subprocess.run(command, capture_output=True, text=True)
         if done.returncode != 0:
             raise EcosUnavailable(f"export-ssp failed: {done.stderr.strip()}")
-        body = prepared().checked.infos["body"]
+        body = prepared(replace=replace).checked.infos["body"]
         self.names = [f"body.{v.name}" for v in body.outputs if v.type == "Real"]
 
     def run(self) -> dict:

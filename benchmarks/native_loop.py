@@ -4,24 +4,34 @@ In one invocation, pinned to one CPU (`--cpu`, default the last), the hover reco
 1 ms, 10,000 communication steps) through our Gauss-Seidel master recording every output, once on
 the three pythonfmu FMUs and once on their native C twins (ControllerNative, PropulsionNative,
 RigidBodyNative), and the same FMI calls made from C (benchmarks/c_floor.c) on the native twins:
-the limit of any master on them. The variants run in turn, `--repeats` rounds; each figure is the
-best round (least CPU time: the machine is shared, other programs only ever add). Writes
-benchmarks/native_results.json and prints the table.
+the limit of any master on them. On the native twins too: our Jacobi master, libcosim (Jacobi,
+recording every output, benchmarks/libcosim_master.py) and Ecos (Jacobi, recording nothing,
+benchmarks/ecos_master.py), when they are installed (the test extra). The variants run in turn,
+`--repeats` rounds; each figure is the best round (least CPU time: the machine is shared, other
+programs only ever add). Then where our native loop's time goes against the C loop's
+(native_costs.py), and the 64-run sweep of benchmarks/sweep_throughput.py (1 s a run, one local
+worker) on the pythonfmu and on the native blocks. Writes benchmarks/native_results.json and
+prints the table.
 """
 
 from __future__ import annotations
 
 import argparse
+import importlib.util
 import json
 import os
 import sys
+import tempfile
 from pathlib import Path
 
 if __package__ in (None, ""):  # run as a script: make the repository importable
     sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
+from benchmarks.ecos_master import Ecos, EcosUnavailable
 from benchmarks.floor import run_c_floor
+from benchmarks.native_costs import split
 from benchmarks.ours import run_ours
+from benchmarks.sweep_throughput import timed_sweep
 from benchmarks.workload import SCENARIO, STEP, STEPS, STOP
 from quadcosim.fmus.native.build import build_native
 
@@ -31,20 +41,53 @@ RESULTS = REPO / "benchmarks" / "native_results.json"
 NATIVE = {"controller": "ControllerNative", "propulsion": "PropulsionNative", "body": "RigidBodyNative"}
 
 
-def variants(natives: dict[str, Path]) -> dict:
-    """Name -> (description, function returning {'loop_s', 'cpu_s', 'final'})."""
-    return {
+def variants(natives: dict[str, Path], ecos: Ecos | None) -> dict:
+    """Name -> (description, function returning {'loop_s', 'cpu_s', 'final'}); libcosim and Ecos
+    only where they are installed (`ecos`: the natives' archive, or None)."""
+    table = {
         "pythonfmu": ("ours, Gauss-Seidel, the three pythonfmu FMUs", run_ours),
         "native": ("ours, Gauss-Seidel, the three native C twins", lambda: run_ours(replace=natives)),
         "native_c_floor": ("the same FMI calls from C, on the native twins",
                            lambda: run_c_floor(replace=natives)),
+        "native_jacobi": ("ours, Jacobi, the three native C twins",
+                          lambda: run_ours("jacobi", replace=natives)),
     }  # fmt: skip
+    if importlib.util.find_spec("libcosimpy") is not None:
+        from benchmarks.libcosim_master import run_libcosim
+
+        table["native_libcosim"] = ("libcosim, Jacobi, recording every output, the native C twins",
+                                    lambda: run_libcosim(replace=natives))  # fmt: skip
+    if ecos is not None:
+        table["native_ecos"] = ("Ecos (ecospy), Jacobi, recording nothing, the native C twins", ecos.run)
+    return table
+
+
+def sweeps(natives: dict[str, Path]) -> dict:
+    """The 64-run sweep (1 s a run, one local worker) on each set of blocks: wall time, runs per s."""
+    found = {}
+    for label, replace in (("pythonfmu", None), ("native", natives)):
+        run = timed_sweep(1.0, 1, replace=replace)
+        kept = ("wall_s", "runs_per_s", "cpu_s_per_run", "stepping_loop_s_per_run")
+        found[label] = {k: run[k] for k in kept}
+    native, pythonfmu = found["native"]["runs_per_s"], found["pythonfmu"]["runs_per_s"]
+    found["native_over_pythonfmu_runs_per_s"] = native / pythonfmu
+    return found
 
 
 def measure(repeats: int) -> dict:
     """Every variant `repeats` rounds in turn; the best round of each, per step, and the ratios."""
     natives = {instance: build_native(name=name) for instance, name in NATIVE.items()}
-    table = variants(natives)
+    with tempfile.TemporaryDirectory() as folder:
+        try:
+            ecos = Ecos(Path(folder), replace=natives)
+        except EcosUnavailable as why:
+            print(f"Ecos left out: {why}")
+            ecos = None
+        return _measure(natives, ecos, repeats)
+
+
+def _measure(natives: dict[str, Path], ecos: Ecos | None, repeats: int) -> dict:
+    table = variants(natives, ecos)
     rounds: dict[str, list[dict]] = {name: [] for name in table}
     for _ in range(repeats):
         for name, (_, run) in table.items():
@@ -68,6 +111,10 @@ def measure(repeats: int) -> dict:
         "variants": figures,
         "speedup_native_over_pythonfmu": per_step["pythonfmu"] / per_step["native"],
         "native_over_c_floor": per_step["native"] / per_step["native_c_floor"],
+        "others_over_native": {name: per_step[name] / per_step["native"] for name in per_step
+                               if name in ("native_libcosim", "native_ecos")},
+        "where_the_native_loop_goes": split(natives, repeats),
+        "sweep_64_runs_1_s_one_worker": sweeps(natives),
         "largest_end_state_difference": max(abs(native_final[k] - reference[k])
                                             for k in native_final if not k.endswith("gyro_torque")),
     }  # fmt: skip
@@ -90,6 +137,10 @@ def main(argv: list[str] | None = None) -> int:
     print(f"native {results['speedup_native_over_pythonfmu']:.1f}x faster than pythonfmu; "
           f"{results['native_over_c_floor']:.2f}x the C loop on the same FMUs; end state "
           f"difference {results['largest_end_state_difference']:g}")
+    for name, ratio in results["others_over_native"].items():
+        print(f"{name} {ratio:.1f}x ours per step")
+    print("where the native loop goes:", json.dumps(results["where_the_native_loop_goes"], indent=1))
+    print("sweep:", json.dumps(results["sweep_64_runs_1_s_one_worker"], indent=1))
     return 0
 
 

@@ -64,8 +64,9 @@ def process_cpu_s() -> float:
     return usage.ru_utime + usage.ru_stime
 
 
-def timed_sweep(stop: float, workers: int, client=None) -> dict:
-    """One sweep of the grid, locally or on the cluster of `client`: wall time and CPU seconds."""
+def timed_sweep(stop: float, workers: int, client=None, replace: dict[str, Path] | None = None) -> dict:
+    """One sweep of the grid, locally or on the cluster of `client`: wall time and CPU seconds.
+    `replace`: instance -> another FMU for it (the native twins), as `quadcosim sweep --replace`."""
 
     def cpu() -> float:
         return own_cpu_s() + (sum(client.run(process_cpu_s).values()) if client else 0.0)
@@ -74,7 +75,7 @@ def timed_sweep(stop: float, workers: int, client=None) -> dict:
         busy, used, began = machine_busy_s(), cpu(), time.perf_counter()
         summary = run_sweep(
             load_scenario(SCENARIO, QUADROTOR),
-            RunOptions(stop=stop),
+            RunOptions(stop=stop, replace=dict(replace or {})),
             SweepOptions(
                 [parse_param(p) for p in GRID],
                 Path(out),
