@@ -7,14 +7,20 @@ instances' buffers, records every output into the recorder's block (a row per po
 the run has never touched before: page faults) and returns to Python at the progress reports and
 when a block is full. `split` measures the part of each: the CPU time inside `qc_advance` against
 the whole loop's, the returns to Python, the clock readings per step and the cost of one, the
-minor page faults of the stepping loop and the cost of one.
+minor page faults of the stepping loop and the cost of one. Whether a run faults depends on what
+the process did before: glibc serves the recorder's blocks from memory freed by earlier runs
+once its thresholds have grown, so `split` also counts them in the first run of a fresh process
+(`python -m benchmarks.native_costs`, which prints that run's faults).
 """
 
 from __future__ import annotations
 
 import ctypes
+import json
 import mmap
 import resource
+import subprocess
+import sys
 from contextlib import contextmanager
 from pathlib import Path
 from time import perf_counter_ns, process_time
@@ -102,6 +108,7 @@ def split(natives: dict[str, Path], repeats: int) -> dict:
         runs.append(stats)
     best = min(runs, key=lambda r: r["cpu_s"])
     reading, fault = clock_ns(), page_fault_us()
+    fresh = fresh_process_faults(natives)
     per_step = 1e6 / STEPS
     return {
         "loop_cpu_us_per_step": best["cpu_s"] * per_step,
@@ -114,4 +121,27 @@ def split(natives: dict[str, Path], repeats: int) -> dict:
         "page_faults_per_run": best["page_faults"],
         "page_fault_us": fault,
         "page_faults_us_per_step": best["page_faults"] * fault * per_step / 1e6,
+        "page_faults_first_run_of_a_fresh_process": fresh,
+        "page_faults_first_run_us_per_step": fresh * fault * per_step / 1e6,
     }
+
+
+def fresh_process_faults(natives: dict[str, Path]) -> int:
+    """The minor page faults of the stepping loop of the first native run of a new process."""
+    root = str(Path(__file__).resolve().parent.parent)
+    given = json.dumps({instance: str(fmu) for instance, fmu in natives.items()})
+    command = [sys.executable, "-m", "benchmarks.native_costs", given]
+    done = subprocess.run(command, cwd=root, capture_output=True, text=True, check=True)
+    return int(done.stdout.split()[-1])
+
+
+def main(argv: list[str]) -> None:
+    """One native run (argv[0]: the natives as JSON, instance -> FMU); prints its loop's page faults."""
+    stats = {"kernel_cpu_s": 0.0, "returns": 0, "page_faults": 0}
+    with instrumented(stats):
+        run_ours(replace={k: Path(v) for k, v in json.loads(argv[0]).items()})
+    print(stats["page_faults"])
+
+
+if __name__ == "__main__":
+    main(sys.argv[1:])

@@ -10,7 +10,7 @@ benchmarks/ecos_master.py), when they are installed (the test extra). The varian
 `--repeats` rounds; each figure is the best round (least CPU time: the machine is shared, other
 programs only ever add). Then where our native loop's time goes against the C loop's
 (native_costs.py), and the 64-run sweep of benchmarks/sweep_throughput.py (1 s a run, one local
-worker) on the pythonfmu and on the native blocks. Writes benchmarks/native_results.json and
+worker, best of 3 rounds) on the pythonfmu and on the native blocks. Writes benchmarks/native_results.json and
 prints the table.
 """
 
@@ -62,13 +62,34 @@ def variants(natives: dict[str, Path], ecos: Ecos | None) -> dict:
     return table
 
 
-def sweeps(natives: dict[str, Path]) -> dict:
-    """The 64-run sweep (1 s a run, one local worker) on each set of blocks: wall time, runs per s."""
+def account(where: dict, floor: float) -> dict:
+    """`where` (native_costs.split) with the gap over the C loop's `floor` [us per step] taken apart."""
+    inside = where["inside_qc_advance_cpu_us_per_step"]
+    return {
+        **where,
+        "c_floor_cpu_us_per_step": floor,
+        "gap_over_c_floor_us_per_step": where["loop_cpu_us_per_step"] - floor,
+        "inside_qc_advance_over_c_floor_us_per_step": inside - floor,
+        "inside_qc_advance_besides_clock_us_per_step": inside - floor - where["clock_us_per_step"],
+        "us_per_return_to_python": where["python_between_kernel_calls_us_per_step"]
+        * STEPS / where["returns_to_python"],
+        "budget_at_1_10x_us_per_step": 0.1 * floor,
+    }
+
+
+def sweeps(natives: dict[str, Path], rounds: int = 3) -> dict:
+    """The 64-run sweep (1 s a run, one local worker) on each set of blocks, in turn for `rounds`
+    rounds: the best round's wall time, runs per s, CPU and stepping loop per run."""
+    sets = {"pythonfmu": None, "native": natives}
+    runs: dict[str, list[dict]] = {label: [] for label in sets}
+    for _ in range(rounds):
+        for label, replace in sets.items():
+            runs[label].append(timed_sweep(1.0, 1, replace=replace))
     found = {}
-    for label, replace in (("pythonfmu", None), ("native", natives)):
-        run = timed_sweep(1.0, 1, replace=replace)
+    for label, done in runs.items():
+        best = min(done, key=lambda r: r["wall_s"])
         kept = ("wall_s", "runs_per_s", "cpu_s_per_run", "stepping_loop_s_per_run")
-        found[label] = {k: run[k] for k in kept}
+        found[label] = {**{k: best[k] for k in kept}, "wall_s_rounds": [r["wall_s"] for r in done]}
     native, pythonfmu = found["native"]["runs_per_s"], found["pythonfmu"]["runs_per_s"]
     found["native_over_pythonfmu_runs_per_s"] = native / pythonfmu
     return found
@@ -113,7 +134,7 @@ def _measure(natives: dict[str, Path], ecos: Ecos | None, repeats: int) -> dict:
         "native_over_c_floor": per_step["native"] / per_step["native_c_floor"],
         "others_over_native": {name: per_step[name] / per_step["native"] for name in per_step
                                if name in ("native_libcosim", "native_ecos")},
-        "where_the_native_loop_goes": split(natives, repeats),
+        "where_the_native_loop_goes": account(split(natives, repeats), per_step["native_c_floor"]),
         "sweep_64_runs_1_s_one_worker": sweeps(natives),
         "largest_end_state_difference": max(abs(native_final[k] - reference[k])
                                             for k in native_final if not k.endswith("gyro_torque")),

@@ -100,7 +100,7 @@ typedef struct { QC_PART(DECLARE, _) } qc_part;
     /* in and out */                                                                                   \
     X(s, int64_t, n)              /* macro steps done */                                               \
     X(s, double, time)            /* the last communication point reached [s] */                       \
-    X(s, int64_t *, time_ns)      /* per slave: time inside its calls, added to */                     \
+    X(s, int64_t *, time_ns)      /* per slave: time of its runs of operations, added to */            \
     X(s, double *, slave_time)    /* per slave: its communication point [s] */                         \
     /* out */                                                                                          \
     X(s, int64_t, done)           /* steps made by this call */                                        \
