@@ -88,6 +88,7 @@ def run(
     real_time: float | None = None,
     coupling: str = "constant",
     estimate_error: bool = False,
+    isolate: str | tuple[str, ...] | list[str] = (),
     progress: Callable[[float], None] | None = None,
 ) -> Result:
     """Run a scenario, or one FMU alone, and return its Result in memory; nothing is written.
@@ -122,6 +123,9 @@ def run(
             ends can; Gauss-Seidel and Jacobi only; docs/orchestrator.md, couplings).
         estimate_error: also run at half the step, and give each output's estimated error [its
             unit] in `Result.error_estimate` (quadcosim/orchestrator/results/richardson.py).
+        isolate: instances whose FMU runs in a process of its own, or "all": a crash there (a
+            segfault, a bus error) ends the run incomplete, with what was computed, instead of
+            ending Python (default: none, but a foreign FMU whose binary fails a load check).
         progress: called with the fraction of the run done, 0..1, about 200 times (default:
             none).
 
@@ -144,6 +148,7 @@ def run(
         real_time=real_time,
         coupling=coupling,
         estimate_error=estimate_error,
+        isolate=isolate,
         progress=progress,
     )
     return _execute(_prepared(scenario, fmu, options))
@@ -163,6 +168,7 @@ def _options(
     real_time=None,
     coupling="constant",
     estimate_error=False,
+    isolate=(),
     progress=None,
 ) -> RunOptions:
     """The RunOptions of `run`'s keywords (those but `scenario` and `fmu`)."""
@@ -180,6 +186,7 @@ def _options(
         real_time=real_time,
         coupling=coupling,
         estimate_error=estimate_error,
+        isolate=(isolate,) if isinstance(isolate, str) else tuple(isolate),
     )
 
 

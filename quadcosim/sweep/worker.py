@@ -21,6 +21,7 @@ from quadcosim.orchestrator.engine.execution import Instances
 from quadcosim.orchestrator.errors import QuadcosimWarning
 from quadcosim.orchestrator.fmi.fmu import FmuInfo
 from quadcosim.orchestrator.fmi.instance import Instance
+from quadcosim.orchestrator.fmi.isolated import IsolatedInstance
 from quadcosim.orchestrator.results.checks import settling_time
 from quadcosim.orchestrator.results.files import save
 from quadcosim.orchestrator.results.result import Result
@@ -52,13 +53,20 @@ class ReusedInstances(Instances):
     def __init__(self):
         self.slaves: dict[str, Instance] = {}
 
-    def acquire(self, name: str, info: FmuInfo, start: float, stop: float) -> Instance:
+    def acquire(
+        self, name: str, info: FmuInfo, start: float, stop: float, isolated: bool = False
+    ) -> Instance:
         slave = self.slaves.get(name)
-        if slave is not None and slave.info.sha256 == info.sha256 and slave.reset(start, stop):
+        same = (
+            slave is not None
+            and slave.info.sha256 == info.sha256
+            and isinstance(slave, IsolatedInstance) == isolated
+        )
+        if same and slave.reset(start, stop):
             return slave
         if slave is not None:  # another FMU, a dead instance, or the FMU refuses fmi2Reset
             self.slaves.pop(name).free()
-        self.slaves[name] = super().acquire(name, info, start, stop)
+        self.slaves[name] = super().acquire(name, info, start, stop, isolated)
         return self.slaves[name]
 
     def release(self, slave: Instance) -> None:

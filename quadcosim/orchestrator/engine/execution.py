@@ -25,6 +25,7 @@ from time import perf_counter
 from ..errors import RunError, UserError
 from ..fmi.fmu import FmuInfo
 from ..fmi.instance import Instance, InstanceError, Terminated, open_instance
+from ..fmi.isolated import IsolatedInstance
 from ..results.outcome import Outcome
 from ..systems.coupling import couple
 from ..systems.system import CheckedSystem, Endpoint
@@ -79,10 +80,15 @@ class Instances:
     """Where an execution gets its slaves and gives them back: here a new instance of every FMU
     for each run, freed at its end (quadcosim/sweep/worker.py keeps them loaded across runs instead)."""
 
-    def acquire(self, name: str, info: FmuInfo, start: float, stop: float) -> Instance:
-        """A slave instantiated, with its experiment set up; RunError when it does not load."""
+    def acquire(
+        self, name: str, info: FmuInfo, start: float, stop: float, isolated: bool = False
+    ) -> Instance:
+        """A slave instantiated, with its experiment set up (`isolated`: in a process of its own,
+        fmi/isolated.py); RunError when it does not load, or its process dies."""
         try:
-            slave = open_instance(name, info)
+            slave = (IsolatedInstance if isolated else open_instance)(name, info)
+        except RunError:
+            raise
         except Exception as error:  # fmpy raises plain Exceptions when the binary does not load
             raise RunError(f"{name}: cannot load {info.label()}: {' '.join(str(error).split())}") from None
         try:
@@ -112,6 +118,7 @@ class Execution:
         manager: ScenarioManager | None = None,
         instances: Instances | None = None,
         output_interval: float | None = None,
+        isolate: frozenset[str] = frozenset(),
     ):
         if not step > 0:
             raise UserError(f"step = {step:g} s: the communication step must be > 0")
@@ -133,6 +140,7 @@ class Execution:
         self.manager = manager or ScenarioManager([])
         self.instances = instances or Instances()
         self.output_interval = output_interval  # [s] a variable-step master lands on its points
+        self.isolate = isolate  # the instances run in a process of their own
         self.slaves: dict[str, Instance] = {}
         self.sigint = StopOnSigint()
         self.outcome = Outcome()
@@ -163,7 +171,9 @@ class Execution:
         """Instantiate, initialise and couple every FMU; the start is the first point observed."""
         outcome = self.outcome
         for name, info in self.checked.infos.items():
-            self.slaves[name] = self.instances.acquire(name, info, self.start, self.stop)
+            self.slaves[name] = self.instances.acquire(
+                name, info, self.start, self.stop, name in self.isolate
+            )
         self._set_start_values()
         nodes, outcome.order = couple(self.checked, self.slaves)
         self.nodes = nodes

@@ -131,6 +131,7 @@ class Terminated(Exception):
         super().__init__(f"{slave.name} ended the simulation at t = {time:.9g} s ({why})")
         self.slave = slave
         self.time = time
+        self.why = why
 
 
 class InstanceError(RunError):
@@ -151,6 +152,16 @@ class Instance:
     VERSION: Version  # the subclass's
 
     def __init__(self, name: str, info: FmuInfo, keep_messages: int = 20):
+        self._fields(name, info, keep_messages)
+        self._fmu = self.VERSION.fmu(
+            guid=info.guid, unzipDirectory=str(extract_fmu(info)), modelIdentifier=info.model_identifier,
+            instanceName=name,
+        )  # fmt: skip
+        self._dll = self._fmu.dll
+        self._do_step_fn = getattr(self._dll, self.VERSION.name("DoStep"))
+
+    def _fields(self, name: str, info: FmuInfo, keep_messages: int) -> None:
+        """What every instance holds before its FMU is loaded (an isolated one never loads it here)."""
         self.name = name
         self.info = info
         self.time = 0.0  # current communication point [s]
@@ -164,12 +175,6 @@ class Instance:
         self._component = None
         self._initialized = False
         self._experiment: tuple[float, float | None] = (0.0, None)  # (start, stop) [s]
-        self._fmu = self.VERSION.fmu(
-            guid=info.guid, unzipDirectory=str(extract_fmu(info)), modelIdentifier=info.model_identifier,
-            instanceName=name,
-        )  # fmt: skip
-        self._dll = self._fmu.dll
-        self._do_step_fn = getattr(self._dll, self.VERSION.name("DoStep"))
         #: per kind of batched call: (batch, function name, orders or None) of each, in order
         self._calls: dict[str, tuple] = {"set": (), "get": (), "rates": (), "derivatives": ()}
         self._set_calls: tuple = ()  # (FMI function, its arguments after the component, its name)

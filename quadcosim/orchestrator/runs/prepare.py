@@ -18,6 +18,7 @@ from warnings import warn
 from ..engine.algorithm import COUPLINGS, make_algorithm, whole_steps
 from ..engine.manipulator import Event
 from ..errors import QuadcosimWarning, UserError, named
+from ..fmi.isolated import load_check
 from ..results.figures import Body
 from ..results.files import versions
 from ..systems.ssp import read_ssp
@@ -45,6 +46,7 @@ class RunOptions:
     real_time: float | None = None  # pace the run at this many simulated seconds per second
     coupling: str = "constant"  # "constant" or "derivatives" (algorithm.py)
     estimate_error: bool = False  # estimate each output's error from a second run at half the step
+    isolate: tuple[str, ...] = ()  # instances run in a process of their own ("all": every one)
 
 
 def read_any_system(path: str | Path, library: Library = NONE) -> System:
@@ -89,6 +91,7 @@ class Prepared:
     recorded: Selection | None = None  # the outputs recorded (None: every one)
     body: Body | None = None  # the run drawn in 3D (the library's, for these start values)
     coupling: str = "constant"  # how values cross the connections (algorithm.COUPLINGS)
+    isolate: frozenset[str] = frozenset()  # the instances run in a process of their own
 
 
 @dataclass(frozen=True)
@@ -224,6 +227,7 @@ def prepare(
     _output_interval(options.output_interval, step, master)
     multiples = {**checked.system.multiples, **scenario.step_multiples, **options.multiples}
     warnings += unset_inputs(checked, set(start_values) | {e.target for e in events})
+    isolate = _isolated(options.isolate, checked, warnings)
     for line in warnings:
         warn(line, QuadcosimWarning, stacklevel=2)
     return Prepared(
@@ -241,7 +245,33 @@ def prepare(
         selection,
         library.body and library.body({str(end): v for end, v in start_values.items()}),
         coupling,
+        isolate,
     )
+
+
+def _isolated(asked: tuple[str, ...], checked: CheckedSystem, warnings: list[str]) -> frozenset[str]:
+    """The instances a run isolates: those asked (`all`: every one), those the system file says,
+    and each FMU not the application's own whose binary fails a load check in a child process
+    (fmi/isolated.py), with a line in `warnings` saying why. UserError for an unknown instance."""
+    infos = checked.infos
+    for name in asked:
+        if name != "all" and name not in infos:
+            raise UserError(
+                f"{named('isolate', name)}: no such instance (instances: {', '.join(infos)}, or all)",
+                "isolate",
+                name,
+            )
+    isolate = set(infos) if "all" in asked else set(asked) | set(checked.system.isolate)
+    for name, info in infos.items():
+        if name in isolate or name in checked.system.own:
+            continue
+        why = load_check(info)
+        if why is not None:
+            isolate.add(name)
+            warnings.append(
+                f"{name} ({info.label()}) runs isolated, in a process of its own: in a load check, {why}"
+            )
+    return frozenset(isolate)
 
 
 def _coupling(asked: str, master: str) -> str:
@@ -288,6 +318,7 @@ def settings(p: Prepared, order: list[str]) -> dict:
         "recorded": list(o.record) or "every output",
         "output_interval": o.output_interval,
         "real_time": o.real_time,
+        "isolated": sorted(p.isolate),
         "versions": versions(),
     }
     if p.master == "adaptive":

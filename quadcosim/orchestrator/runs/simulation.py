@@ -202,6 +202,7 @@ class Simulation:
             ScenarioManager(p.events),
             instances,
             o.output_interval,
+            p.isolate,
         )
         self._states: list[State] = []
         self._failed: RunError | None = None

@@ -68,6 +68,8 @@ class System:
     connections: list[Connection]
     parameters: dict[str, dict[str, object]] = field(default_factory=dict)  # instance -> variable -> value
     multiples: dict[str, int] = field(default_factory=dict)  # instance -> step multiple
+    isolate: frozenset[str] = frozenset()  # instances run in a process of their own (fmi/isolated.py)
+    own: frozenset[str] = frozenset()  # instances of the application's own FMUs (`quadcosim:NAME`)
 
     def replace(self, instance: str, fmu: str | Path) -> System:
         """A copy where `instance` runs another FMU (the connections are re-checked on use)."""
@@ -78,7 +80,9 @@ class System:
         path = Path(fmu)
         if not path.is_file():
             raise UserError(f"replace {instance}={fmu}: no such FMU file")
-        return dataclasses.replace(self, instances={**self.instances, instance: path})
+        return dataclasses.replace(
+            self, instances={**self.instances, instance: path}, own=self.own - {instance}
+        )
 
 
 @dataclass(frozen=True)

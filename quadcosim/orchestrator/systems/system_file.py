@@ -52,7 +52,7 @@ LIBRARY_FMU = "quadcosim:"
 Fmus = Callable[[], Mapping[str, Path]]
 
 _TOP = {"name", "instances", "connections"}
-_INSTANCE = {"fmu", "step_multiple", "start"}
+_INSTANCE = {"fmu", "step_multiple", "start", "isolate"}
 _CONNECTION = {"from", "to", "factor", "offset", "suppress_unit_conversion"}
 
 
@@ -79,7 +79,7 @@ def parse_system(table: dict, path: Path, fmus: Fmus | None = None) -> System:
     instances_table = table.get("instances")
     if not isinstance(instances_table, dict) or not instances_table:
         raise UserError(f"{path}: no [instances.NAME] tables: a system needs at least one instance")
-    instances, parameters, multiples = {}, {}, {}
+    instances, parameters, multiples, isolate, own = {}, {}, {}, set(), set()
     for instance, spec in instances_table.items():
         where = f"{path}: instance {instance}"
         if "." in instance or not instance:
@@ -93,6 +93,12 @@ def parse_system(table: dict, path: Path, fmus: Fmus | None = None) -> System:
             )
         _known(spec, _INSTANCE, where)
         instances[instance] = _fmu(spec.get("fmu"), path, where, fmus)
+        if str(spec.get("fmu")).startswith(LIBRARY_FMU):
+            own.add(instance)
+        if not isinstance(spec.get("isolate", False), bool):
+            raise UserError(f"{where}: isolate = {spec['isolate']!r} must be true or false")
+        if spec.get("isolate"):
+            isolate.add(instance)
         start = spec.get("start", {})
         if not isinstance(start, dict):
             raise UserError(f"{where}: start must be a table of variable = value")
@@ -116,7 +122,7 @@ def parse_system(table: dict, path: Path, fmus: Fmus | None = None) -> System:
             if end.instance not in instances:
                 known = ", ".join(instances)
                 raise UserError(f"{path}: connection {c}: no instance {end.instance!r} (instances: {known})")
-    return System(name, instances, connections, parameters, multiples)
+    return System(name, instances, connections, parameters, multiples, frozenset(isolate), frozenset(own))
 
 
 def _known(table: dict, keys: set[str], where: str) -> None:
@@ -186,6 +192,8 @@ def write_system(system: System, path: str | Path, names: Mapping[Path, str] | N
             spec["step_multiple"] = system.multiples[instance]
         if system.parameters.get(instance):
             spec["start"] = dict(system.parameters[instance])
+        if instance in system.isolate:
+            spec["isolate"] = True
         instances[instance] = spec
     connections = []
     for c in system.connections:
