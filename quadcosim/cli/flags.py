@@ -26,6 +26,7 @@ FLAGS = {
     "output_interval": "--output-interval",
     "real_time": "--real-time",
     "estimate_error": "--estimate-error",
+    "isolate": "--isolate",
     "param": "--param",
     "samples": "--samples",
     "workers": "--workers",

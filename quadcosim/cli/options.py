@@ -109,6 +109,15 @@ def add_run_options(p: argparse.ArgumentParser) -> None:
         metavar="FACTOR",
         help="pace the run against the wall clock, FACTOR simulated seconds a second (default 1)",
     )
+    p.add_argument(
+        "--isolate",
+        action="append",
+        default=[],
+        metavar="INSTANCE|all",
+        help="run INSTANCE's FMU (or every FMU) in a process of its own, so that a crash in it ends "
+        "the run with what was computed (repeatable; default: none, but a foreign FMU whose binary "
+        "fails a load check)",
+    )
     p.add_argument("--parquet", action="store_true", help="also write NAME.parquet (needs pyarrow)")
     p.add_argument("--no-plot", action="store_true", help="do not write the PNG figure")
 
@@ -137,6 +146,7 @@ def run_options(args, progress=None) -> RunOptions:
         record=tuple(args.record),
         output_interval=args.output_interval,
         real_time=args.real_time,
+        isolate=tuple(args.isolate),
     )
 
 

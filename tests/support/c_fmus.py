@@ -4,6 +4,8 @@ on FMUs that are not ours.
   - Terminator (`build_terminator`): y' = u [m/s] from y0 [m], t_out = time [s]; a step that would
     go past the parameter t_end [s] ends there with fmi2Discard, then fmi2Terminated is true and
     fmi2LastSuccessfulTime is t_end, and the outputs hold their values at t_end.
+  - Crasher (`build_crasher`): y' = u [m/s] from y0 [m], `steps` done; the step `crash_step`
+    crashes the process it runs in (`crash_kind`: a null-pointer write, abort(), SIGBUS).
   - Types (`build_types`): an input and an output of each FMI 2.0 type (Real, Integer, Boolean, the
     Enumeration `Mode`, String), the Integer output `steps` and the tunable parameter `r_gain`; the
     outputs follow the inputs, the time and the steps done (c_fmus/types.c), some with direct
@@ -134,6 +136,26 @@ TERMINATOR = Model(
         _real("y0", "parameter", "initial value of y", "m", 0.0),
         _real("t_end", "parameter", "time at which the FMU ends the simulation", "s", TERMINATOR_T_END,
               minimum=0.0),
+    ),
+    stop_time=1.0,
+    step_size=0.1,
+)
+
+#: Crasher's input u [m/s]; its crash_kind values and the signal each ends the process with.
+CRASHER_U = 2.0
+CRASH_KINDS = {"SIGSEGV": 1, "SIGABRT": 2, "SIGBUS": 3}
+CRASHER = Model(
+    "Crasher",
+    "An integrator y' = u whose step crash_step crashes its process (1 SIGSEGV, 2 SIGABRT, 3 SIGBUS)",
+    (
+        _real("u", "input", "rate of y", "m/s", CRASHER_U),
+        _real("y", "output", "integral of u from y0", "m", initial_depends=("y0",)),
+        Variable("steps", "Integer", "output", "steps done"),
+        _real("y0", "parameter", "initial value of y", "m", 0.0),
+        Variable("crash_step", "Integer", "parameter", "the step that crashes, counted from 1 (0: none)", 0,
+                 minimum=0, maximum=1_000_000_000),
+        Variable("crash_kind", "Integer", "parameter", "how it crashes: 1 SIGSEGV, 2 SIGABRT, 3 SIGBUS", 1,
+                 minimum=1, maximum=3),
     ),
     stop_time=1.0,
     step_size=0.1,
@@ -413,6 +435,11 @@ FMI2 = Standard(SKELETON, COMPILE, model_description, c_header, fmpy.platform)
 def build_terminator(folder: Path | str | None = None) -> Path:
     """Terminator.fmu (see the module's docstring and c_fmus/terminator.c)."""
     return build(TERMINATOR, folder)
+
+
+def build_crasher(folder: Path | str | None = None) -> Path:
+    """Crasher.fmu (built once into the cache unless `folder` is given): see CRASHER."""
+    return build(CRASHER, folder)
 
 
 def build_types(folder: Path | str | None = None) -> Path:

@@ -2,7 +2,8 @@
 
 Every maker takes the path to write and returns it. FMUs that are otherwise valid (a copy of a
 built FMU with one thing wrong) show that the orchestrator refuses exactly that one thing:
-  - `not_a_zip`, `truncated`, `corrupt_member`: broken archives;
+  - `not_a_zip`, `truncated`, `corrupt_member`: broken archives; `truncated_binary`: a sound
+    archive whose shared libraries are cut in half;
   - `without_model_description`, `model_description_only(FMI1 | FMI3 | MODEL_EXCHANGE_ONLY)`,
     `undefined_unit` (a description fmpy's validation refuses);
   - `with_member(..., escape)` for the archive escapes of `ESCAPES`: a `../` path, an absolute
@@ -91,6 +92,15 @@ def truncated(source: Path, path: Path) -> Path:
     """The first half of a real FMU (the zip's central directory is gone)."""
     data = source.read_bytes()
     path.write_bytes(data[: len(data) // 2])
+    return path
+
+
+def truncated_binary(source: Path, path: Path) -> Path:
+    """A real FMU whose shared libraries are cut to their first half (the zip itself is sound)."""
+    with zipfile.ZipFile(source) as zf, zipfile.ZipFile(path, "w", zipfile.ZIP_DEFLATED) as out:
+        for info in zf.infolist():
+            data = zf.read(info)
+            out.writestr(info, data[: len(data) // 2] if info.filename.startswith("binaries/") else data)
     return path
 
 
