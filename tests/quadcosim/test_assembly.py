@@ -68,6 +68,7 @@ KEYWORDS = {
         lambda r: r.outcome.ramps and r.settings["coupling"] == "derivatives",
     ),
     "estimate_error": (lambda f: True, None),  # refused: a second run, at half the step, is run's alone
+    "isolate": (lambda f: "body", lambda r: r.settings["isolated"] == ["body"]),
     "progress": (lambda f: print, lambda r: True),  # called: the test above
 }
 

@@ -23,6 +23,7 @@ from quadcosim.cli import main
 from quadcosim.orchestrator.errors import RunError, UserError
 from quadcosim.orchestrator.fmi.fmu import read_fmu
 from quadcosim.orchestrator.fmi.isolated import load_check
+from quadcosim.orchestrator.systems.system_file import read_system, write_system
 from tests.support import faults
 from tests.support.c_fmus import CRASH_KINDS, build_crasher, build_terminator, build_types
 from tests.support.c_fmus3 import build_types3
@@ -175,6 +176,8 @@ def test_a_system_file_isolates_an_instance(tmp_path, crasher):
         with pytest.raises(RunError, match=expected):
             sim.advance(1.0)
         assert sim.time == pytest.approx(0.1)
+    written = write_system(read_system(system), tmp_path / "again.toml")
+    assert read_system(written).isolate == {"c"}
     system.write_text(f'[instances.c]\nfmu = "{crasher}"\nisolate = "yes"\n')
     with pytest.raises(UserError, match="instance c: isolate = 'yes' must be true or false"):
         quadcosim.load_system(system)
