@@ -19,10 +19,13 @@ STEPS = round(STOP / STEP)
 
 
 def prepared(
-    stop: float = STOP, master: str = "gauss-seidel", replace: dict[str, Path] | None = None
+    stop: float = STOP,
+    master: str = "gauss-seidel",
+    replace: dict[str, Path] | None = None,
+    isolate: tuple[str, ...] = (),
 ) -> Prepared:
-    """The checked hover-recovery run."""
-    options = RunOptions(step=STEP, stop=stop, master=master, replace=dict(replace or {}))
+    """The checked hover-recovery run (`isolate`: instances run in a process of their own)."""
+    options = RunOptions(step=STEP, stop=stop, master=master, replace=dict(replace or {}), isolate=isolate)
     return prepare(load_scenario(SCENARIO, QUADROTOR), options, None, QUADROTOR)
 
 
