@@ -247,6 +247,7 @@ def serve(fd: int) -> None:
     call, "open", names it and gives its FmuInfo), then answer each (pending sets, method, arguments)
     with (kind, value, time, dead, new messages) until "free"; then end at once (os._exit: an FMU's
     library may misbehave at the interpreter's exit)."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the parent's: it stops at a point, then frees
     pipe = Connection(fd)
     new: list = []
     slave = None
