@@ -11,8 +11,11 @@ for bit.
 from __future__ import annotations
 
 import json
+import os
+import signal
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -87,6 +90,26 @@ def test_a_crash_in_an_fmu_not_isolated_still_kills_the_process(crasher, tmp_pat
     )  # fmt: skip
     assert done.returncode == -11, done.stderr
     assert not out.exists() or not list(out.iterdir())
+
+
+@pytest.mark.slow
+def test_ctrl_c_stops_an_isolated_run_at_a_point_and_ends_its_worker(tmp_path):
+    """Ctrl-C reaches the whole process group, the worker too: it ignores it, and the run stops at
+    a communication point as in one process (exit 130, results kept), its worker ended."""
+    command = [sys.executable, "-m", "quadcosim", "run", "hover-recovery", "--stop", "100",
+               "--isolate", "body", "--out", str(tmp_path), "--no-plot"]  # fmt: skip
+    default = lambda: signal.signal(signal.SIGINT, signal.SIG_DFL)  # noqa: E731 (a background job ignores it)
+    run = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                           start_new_session=True, preexec_fn=default)  # fmt: skip
+    time.sleep(4)
+    os.killpg(run.pid, signal.SIGINT)
+    printed, _ = run.communicate(timeout=120)
+    assert run.returncode == 130, printed
+    assert "interrupted by SIGINT (Ctrl-C)" in printed and "the FMU's process" not in printed
+    record = json.loads((tmp_path / "hover-recovery.json").read_text())
+    assert 0 < record["figures"]["end_time_s"] < 100
+    with pytest.raises(ProcessLookupError):
+        os.killpg(run.pid, 0)  # nothing of the group is left
 
 
 # ------------------------------------------------------------------------------ a truncated binary

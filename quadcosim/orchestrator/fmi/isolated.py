@@ -127,6 +127,7 @@ class IsolatedInstance(Instance):
         except (EOFError, OSError):
             self.time_ns += perf_counter_ns() - t0
             self.dead = True
+            self._pipe.close()
             how = _died(self._process)
             self._process = None
             raise CrashError(self.name, how, self.time) from None
@@ -154,8 +155,10 @@ class IsolatedInstance(Instance):
     def reset(self, start_time: float, stop_time: float | None) -> bool:
         if self.dead or self._process is None:
             return False
-        self.messages.clear()
-        return self._request("reset", start_time, stop_time)
+        done = self._request("reset", start_time, stop_time)
+        if done:
+            self.messages.clear()
+        return done
 
     def enter_initialization_mode(self) -> None:
         self._request("enter_initialization_mode")
