@@ -168,6 +168,15 @@ def test_states_of_an_isolated_fmu_are_saved_and_restored():
         assert sim.get("body.phi") == first
 
 
+def test_a_simulation_made_by_keywords_isolates_too(crasher, tmp_path):
+    system = tmp_path / "system.toml"
+    system.write_text(f'[instances.c]\nfmu = "{crasher}"\n')
+    with quadcosim.Simulation(system, step=0.1, isolate="c", start_values={"c.crash_step": 2}) as sim:
+        with pytest.raises(RunError, match=r"^c: the FMU's process died of SIGSEGV at t = 0.1 s"):
+            sim.step(5)
+        assert sim.time == pytest.approx(0.1) and not sim.result().complete
+
+
 def test_the_kernel_is_refused_cleanly_for_an_isolated_instance(monkeypatch):
     """Even with the kernel required, a run with an isolated instance steps in Python."""
     monkeypatch.setenv("QUADCOSIM_KERNEL", "on")
@@ -193,8 +202,8 @@ def test_the_cli_names_the_flag(tmp_path, capsys):
 def test_a_system_file_isolates_an_instance(tmp_path, crasher):
     system = tmp_path / "system.toml"
     system.write_text(f'[instances.c]\nfmu = "{crasher}"\nisolate = true\nstart = {{ crash_step = 2 }}\n')
-    with quadcosim.Simulation(system, step=0.1, stop=1.0) as sim:
-        assert sim.result().settings["isolated"] == ["c"]
+    with quadcosim.Simulation(system, step=0.1, stop=1.0, isolate=()) as sim:
+        assert sim.result().settings["isolated"] == ["c"]  # the file's, though the keyword names none
         expected = r"^c: the FMU's process died of SIGSEGV at t = 0.1 s \(isolated\)$"
         with pytest.raises(RunError, match=expected):
             sim.advance(1.0)

@@ -91,6 +91,7 @@ class Simulation:
         atol: float = 1e-6,
         name: str = "simulation",
         coupling: str = "constant",
+        isolate: str | tuple[str, ...] | list[str] = (),
     ):
         """Instantiate and initialise the system's FMUs: ready to step from `start`.
 
@@ -112,6 +113,9 @@ class Simulation:
             atol: the adaptive master's absolute tolerance [the outputs' units].
             name: the name of its Result.
             coupling: "constant" or "derivatives" (`algorithm.py`, docs/orchestrator.md).
+            isolate: instances whose FMU runs in a process of its own, or "all"
+                (quadcosim/orchestrator/fmi/isolated.py; default: none, but a foreign FMU whose
+                binary fails a load check).
 
         Raises:
             UserError: a mistake in the system or the values, found before any FMU steps.
@@ -135,6 +139,7 @@ class Simulation:
             overrides=dict(start_values or {}),
             origin="start_values",
             coupling=coupling,
+            isolate=(isolate,) if isinstance(isolate, str) else tuple(isolate),
         )
         checked = checked_system(system, replace, self.library)
         self._assemble(prepare(scenario, options, checked, self.library))
