@@ -10,6 +10,7 @@ for bit.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import os
 import signal
@@ -26,10 +27,15 @@ from quadcosim.cli import main
 from quadcosim.orchestrator.errors import RunError, UserError
 from quadcosim.orchestrator.fmi.fmu import read_fmu
 from quadcosim.orchestrator.fmi.isolated import load_check
+from quadcosim.orchestrator.runs.prepare import RunOptions, prepare
+from quadcosim.orchestrator.runs.run import execute
+from quadcosim.orchestrator.systems.system import Connection, Endpoint, check_system
 from quadcosim.orchestrator.systems.system_file import read_system, write_system
+from quadcosim.quadrotor.system import default_system
 from tests.support import faults
 from tests.support.c_fmus import CRASH_KINDS, build_crasher, build_terminator, build_types
 from tests.support.c_fmus3 import build_types3
+from tests.support.small_fmus import build_lag
 
 
 @pytest.fixture(scope="module")
@@ -90,6 +96,29 @@ def test_a_crash_in_an_fmu_not_isolated_still_kills_the_process(crasher, tmp_pat
     )  # fmt: skip
     assert done.returncode == -11, done.stderr
     assert not out.exists() or not list(out.iterdir())
+
+
+@pytest.fixture(scope="module")
+def faulty(tmp_path_factory):
+    """The quadrotor plus `fault`, a lag FMU on body.phi that fails when told (fail_at, discard_at)."""
+    system = default_system()
+    system.instances["fault"] = build_lag(tmp_path_factory.mktemp("lag"))
+    system.connections.append(Connection(Endpoint("body", "phi"), Endpoint("fault", "u")))
+    return check_system(system)
+
+
+@pytest.mark.parametrize("case", ["fail", "discard"])
+def test_an_fmu_failing_in_its_own_process_fails_as_in_one(case, faulty):
+    """fmi2Fatal (a Python exception in the lag) and fmi2Discard at t = 1 s: the same line, its
+    FMU's messages included, and the same points, isolated or not."""
+    options = RunOptions(stop=1.5, overrides={f"fault.{case}_at": 1.0})
+    scenario = quadcosim.load_scenario("hover")
+    plain = execute(prepare(scenario, options, faulty))
+    isolated = execute(prepare(scenario, dataclasses.replace(options, isolate=("fault",)), faulty))
+    assert not plain.complete and not isolated.complete
+    assert plain.error.startswith("fault: fmi2DoStep at t = 1 s returned fmi2")
+    assert isolated.error == plain.error
+    assert same(plain, isolated)
 
 
 @pytest.mark.slow

@@ -106,8 +106,8 @@ class Counted(Instances):
     def __init__(self):
         self.acquired, self.released = [], []
 
-    def acquire(self, name, info, start, stop):
-        self.acquired.append(super().acquire(name, info, start, stop))
+    def acquire(self, name, info, start, stop, isolated=False):
+        self.acquired.append(super().acquire(name, info, start, stop, isolated))
         return self.acquired[-1]
 
     def release(self, slave):
