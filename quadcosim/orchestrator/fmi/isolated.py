@@ -1,8 +1,8 @@
 """An FMU instance in a worker process of its own: a crash in the FMU does not take the run down.
 
 `IsolatedInstance(name, info)` is an `Instance` (instance.py) whose every call goes over a pipe (a
-socket pair) to a child process: a fresh interpreter, `python -c` with the parent's sys.path,
-nothing of the parent's FMUs in it, the calling script not run again. The child opens the real
+socket pair) to a child process: a fresh interpreter (`python -c`, quadcosim's folder first on its
+path), nothing of the parent's FMUs in it, the calling script not run again. The child opens the real
 instance with `open_instance` and serves the calls one at a time, in order (`serve`). The master
 drives the proxy as it drives any instance:
 
@@ -37,6 +37,7 @@ import socket
 import subprocess
 import sys
 from multiprocessing.connection import Connection
+from pathlib import Path
 from time import perf_counter_ns
 
 from ..errors import RunError
@@ -44,6 +45,9 @@ from .fmu import FmuInfo, Variable, extract_fmu
 from .fmu3 import TYPES
 from .instance import Batch, Instance, InstanceError, Terminated, open_instance
 
+#: The folder quadcosim is imported from, first on the worker's path. Not the parent's sys.path: a
+#: loaded pythonfmu FMU puts its resources/ (a pythonfmu without binaries) on it, once per instance.
+_ROOT = str(Path(__file__).resolve().parents[3])
 #: A String or Binary buffer holds pointers: its values go over the pipe as a list of bytes.
 _TEXT = ctypes.c_char_p
 
@@ -106,7 +110,10 @@ class IsolatedInstance(Instance):
         self._pending: list = []  # (kind, values) set with the next call
         extract_fmu(info)  # unpacked here: the child finds it
         ours, theirs = socket.socketpair()
-        environment = {**os.environ, "PYTHONPATH": os.pathsep.join(p for p in sys.path if p)}
+        environment = {
+            **os.environ,
+            "PYTHONPATH": os.pathsep.join(filter(None, (_ROOT, os.environ.get("PYTHONPATH")))),
+        }
         self._process = subprocess.Popen(
             [sys.executable, "-c", _CHILD, str(theirs.fileno())], pass_fds=(theirs.fileno(),), env=environment
         )
