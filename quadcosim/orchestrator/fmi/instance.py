@@ -344,16 +344,21 @@ class Instance:
         """The batches of `set_rates` (the continuous Real `inputs`; FMI 2.0 only) and
         `get_derivatives` (the continuous Real `outputs`), both of order 1."""
         version = self.VERSION
-        if inputs and version.input_derivatives is None:
-            raise ValueError(f"{self.name}: FMI {version.fmi}.0 co-simulation sets no input derivatives")
-        self.rates = Batch(inputs, TYPES["Float64"], "", version.real) if inputs else None
-        self.derivatives = Batch(outputs, TYPES["Float64"], "", version.real) if outputs else None
+        self._derivative_batches(inputs, outputs)
         self._calls["rates"] = self._order_one(self.rates, version.input_derivatives)
         self._calls["derivatives"] = self._order_one(self.derivatives, version.output_derivatives)
         self._rate_calls, self._derivative_calls = (
             tuple((getattr(self._dll, name), self._arguments(b, orders), name) for b, name, orders in calls)
             for calls in (self._calls["rates"], self._calls["derivatives"])
         )
+
+    def _derivative_batches(self, inputs: list[Variable], outputs: list[Variable]) -> None:
+        """The `rates` batch of `inputs` and the `derivatives` batch of `outputs` (None: none)."""
+        version = self.VERSION
+        if inputs and version.input_derivatives is None:
+            raise ValueError(f"{self.name}: FMI {version.fmi}.0 co-simulation sets no input derivatives")
+        self.rates = Batch(inputs, TYPES["Float64"], "", version.real) if inputs else None
+        self.derivatives = Batch(outputs, TYPES["Float64"], "", version.real) if outputs else None
 
     def _order_one(self, batch: Batch | None, name: str | None) -> tuple:
         if batch is None:

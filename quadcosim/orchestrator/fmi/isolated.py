@@ -42,7 +42,6 @@ from time import perf_counter_ns
 
 from ..errors import RunError
 from .fmu import FmuInfo, Variable, extract_fmu
-from .fmu3 import TYPES
 from .instance import Batch, Instance, InstanceError, Terminated, open_instance
 
 #: The folder quadcosim is imported from, first on the worker's path. Not the parent's sys.path: a
@@ -53,7 +52,7 @@ _TEXT = ctypes.c_char_p
 
 
 class CrashError(RunError):
-    """The process of an isolated instance died (`signal` its name, e.g. SIGSEGV) at `time` [s]."""
+    """The process of an isolated instance ended at `time` [s]; `how`: "died of SIGSEGV", ...."""
 
     def __init__(self, name: str, how: str, time: float):
         super().__init__(f"{name}: the FMU's process {how} at t = {time:.9g} s (isolated)")
@@ -119,7 +118,11 @@ class IsolatedInstance(Instance):
         )
         theirs.close()
         self._pipe = Connection(ours.detach())
-        self._request("open", name, info)
+        try:
+            self._request("open", name, info)
+        except BaseException:  # the FMU does not load: its worker ends now
+            self.free()
+            raise
 
     # -- the pipe ------------------------------------------------------------------------------
     def _request(self, method: str, *args):
@@ -205,11 +208,7 @@ class IsolatedInstance(Instance):
         self._request("configure", [v.name for v in inputs], [v.name for v in outputs])
 
     def configure_derivatives(self, inputs: list[Variable], outputs: list[Variable]) -> None:
-        version = self.VERSION
-        if inputs and version.input_derivatives is None:
-            raise ValueError(f"{self.name}: FMI {version.fmi}.0 co-simulation sets no input derivatives")
-        self.rates = Batch(inputs, TYPES["Float64"], "", version.real) if inputs else None
-        self.derivatives = Batch(outputs, TYPES["Float64"], "", version.real) if outputs else None
+        self._derivative_batches(inputs, outputs)
         self._request("configure_derivatives", [v.name for v in inputs], [v.name for v in outputs])
 
     def set_inputs(self) -> None:
