@@ -8,7 +8,8 @@ its own, quadcosim/orchestrator/fmi/isolated.py), then with every instance isola
 run in turn, `--repeats` rounds; each figure is the best round (least wall time of the stepping
 loop: the machine is shared, other programs only ever add). The CPU time is the whole run's, the
 worker processes' included (getrusage of the process and its reaped children). Each isolated
-run's results are checked bit for bit against the Python path's. Writes
+run's results are checked bit for bit against the Python path's, and a bare round trip over
+a socket pair to a worker process is timed too (what an isolated call costs). Writes
 benchmarks/isolation_results.json and prints the table.
 """
 
@@ -18,8 +19,12 @@ import argparse
 import json
 import os
 import resource
+import socket
+import subprocess
 import sys
+from multiprocessing.connection import Connection
 from pathlib import Path
+from time import perf_counter
 
 import numpy as np
 
@@ -62,6 +67,37 @@ def run(kernel: str, isolate: tuple[str, ...]):
     return result, result.outcome.wall_time_s, cpu
 
 
+#: An echo worker: answers each message as an isolated instance's worker answers a call.
+_ECHO = """
+import sys
+from multiprocessing.connection import Connection
+pipe = Connection(int(sys.argv[1]))
+while pipe.recv() is not None:
+    pipe.send(("ok", None, 0.0, False, []))
+"""
+
+
+def round_trip_us(n: int = 20_000) -> float:
+    """The wall time [us] of one bare round trip over a socket pair to a worker process, a step's
+    message out (the body's inputs, the method, its arguments) and an empty answer back: what an
+    isolated call costs beyond the FMU's own work."""
+    ours, theirs = socket.socketpair()
+    fd = theirs.fileno()
+    worker = subprocess.Popen([sys.executable, "-c", _ECHO, str(fd)], pass_fds=(fd,))
+    theirs.close()
+    pipe = Connection(ours.detach())
+    message = ([("inputs", [bytes(8 * 7)])], "do_step", (0.5, 0.001))
+    for k in range(n // 10 + n):
+        if k == n // 10:  # after a warm-up
+            began = perf_counter()
+        pipe.send(message)
+        pipe.recv()
+    elapsed = perf_counter() - began
+    pipe.send(None)
+    worker.wait()
+    return elapsed / n * 1e6
+
+
 def measure(repeats: int) -> dict:
     """Every variant `repeats` rounds in turn; the best round of each, per step, and the costs."""
     rounds: dict[str, list[tuple[float, float]]] = {name: [] for name in VARIANTS}
@@ -96,6 +132,7 @@ def measure(repeats: int) -> dict:
         "body_isolated_over_python_path": wall["body_isolated"] / wall["python_path"],
         "body_isolated_over_kernel": wall["body_isolated"] / wall["kernel"],
         "all_isolated_cost_us_per_step": wall["all_isolated"] - wall["python_path"],
+        "bare_round_trip_us": min(round_trip_us() for _ in range(repeats)),
     }  # fmt: skip
 
 
@@ -112,7 +149,8 @@ def main(argv: list[str] | None = None) -> int:
               f"us/step CPU  bit for bit {figure['bit_for_bit']}  {figure['description']}")
     print(f"the body isolated costs {results['body_isolated_cost_us_per_step']:.1f} us a step over the "
           f"Python path ({results['body_isolated_over_python_path']:.2f}x; "
-          f"{results['body_isolated_over_kernel']:.2f}x the kernel's run)")
+          f"{results['body_isolated_over_kernel']:.2f}x the kernel's run); a bare round trip "
+          f"{results['bare_round_trip_us']:.1f} us")
     return 0
 
 
