@@ -17,6 +17,7 @@ import signal
 import subprocess
 import sys
 import time
+import zipfile
 from pathlib import Path
 
 import numpy as np
@@ -145,6 +146,24 @@ def test_ctrl_c_stops_an_isolated_run_at_a_point_and_ends_its_worker(tmp_path):
 def test_the_load_check_finds_a_truncated_binary(truncated, crasher):
     assert load_check(read_fmu(truncated)) == "its process died of SIGBUS loading its binary"
     assert load_check(read_fmu(crasher)) is None
+
+
+def test_a_binary_without_the_fmi_functions_fails_the_load_check_and_the_run_in_one_line(tmp_path):
+    """A shared library that loads but is no FMU's: the check names what it lacks, and the run
+    (isolated) fails to load it in one line, as in one process."""
+    source = tmp_path / "nothing.c"
+    source.write_text("int nothing(void) { return 0; }\n")
+    library = tmp_path / "Terminator.so"
+    subprocess.run(["gcc", "-shared", "-fPIC", "-o", str(library), str(source)], check=True)
+    fmu = tmp_path / "Hollow.fmu"
+    with zipfile.ZipFile(build_terminator()) as zf, zipfile.ZipFile(fmu, "w") as out:
+        for info in zf.infolist():
+            is_binary = info.filename.endswith("/Terminator.so")
+            out.writestr(info, library.read_bytes() if is_binary else zf.read(info))
+    assert load_check(read_fmu(fmu)).startswith("its binary does not load: it lacks fmi2Instantiate, ")
+    r = quadcosim.run(fmu=fmu)
+    assert r.settings["isolated"] == ["Terminator"]
+    assert r.error.startswith("Terminator: cannot load Hollow.fmu: ") and "fmi2" in r.error
 
 
 def test_a_truncated_binary_is_isolated_and_ends_the_run_with_one_line(truncated):

@@ -354,6 +354,7 @@ _FUNCTIONS = {
     3: ("InstantiateCoSimulation", "EnterInitializationMode", "ExitInitializationMode", "DoStep",
         "GetFloat64", "SetFloat64", "Terminate", "FreeInstance"),
 }  # fmt: skip
+CHECK_TIMEOUT_S = 60  # a load check that takes longer fails
 _CHECKED: dict[str, str | None] = {}  # the FMU's hash -> what load_check found
 
 
@@ -368,23 +369,27 @@ def binary(info: FmuInfo):
 
 def load_check(info: FmuInfo) -> str | None:
     """None when the FMU's shared library loads in a child process and has its FMI functions, else
-    why not ("died of SIGBUS while loading", "it lacks fmi2DoStep", ...); once per FMU and process."""
-    if info.sha256 in _CHECKED:
-        return _CHECKED[info.sha256]
-    path = binary(info)
-    if path is None:
-        found = None  # no binary for this platform: loading says so in one line, nothing to crash
-    else:
-        fmi = 3 if info.fmi_version.startswith("3.") else 2
-        names = [f"fmi{fmi}{f}" for f in _FUNCTIONS[fmi]]
-        command = [sys.executable, "-S", "-c", _CHECK, str(path), *names]
-        done = subprocess.run(command, capture_output=True, text=True, timeout=60)
-        if done.returncode == 0:
-            found = None
-        elif done.returncode < 0:
-            found = f"its process died of {signal.Signals(-done.returncode).name} loading its binary"
-        else:
-            lines = (done.stdout.strip() or done.stderr.strip() or "no reason given").splitlines()
-            found = f"its binary does not load: {lines[-1]}"
-    _CHECKED[info.sha256] = found
-    return found
+    why not ("its process died of SIGBUS loading its binary", "its binary does not load: it lacks
+    fmi2DoStep", ...); once per FMU and process. No binary for this platform: None (loading the
+    FMU says so in one line, and nothing can crash)."""
+    if info.sha256 not in _CHECKED:
+        path = binary(info)
+        _CHECKED[info.sha256] = (
+            None if path is None else _check(path, 3 if info.fmi_version.startswith("3.") else 2)
+        )
+    return _CHECKED[info.sha256]
+
+
+def _check(path: Path, fmi: int) -> str | None:
+    """The load check of the shared library `path` of an FMI `fmi` (2 or 3) FMU."""
+    command = [sys.executable, "-S", "-c", _CHECK, str(path), *(f"fmi{fmi}{f}" for f in _FUNCTIONS[fmi])]
+    try:
+        done = subprocess.run(command, capture_output=True, text=True, timeout=CHECK_TIMEOUT_S)
+    except subprocess.TimeoutExpired:
+        return f"loading its binary did not end within {CHECK_TIMEOUT_S} s"
+    if done.returncode == 0:
+        return None
+    if done.returncode < 0:
+        return f"its process died of {signal.Signals(-done.returncode).name} loading its binary"
+    lines = (done.stdout.strip() or done.stderr.strip() or "no reason given").splitlines()
+    return f"its binary does not load: {lines[-1]}"
