@@ -6,7 +6,8 @@
 alike through its version's table (`Version`: the functions' names, the status names, the FMU
 state's handle, the argument layout of a batched call); a subclass holds only what its standard
 does its own way: instantiation and the routing of messages, the experiment's times, a step and
-how it ends the simulation, and (FMI 3.0) the Binary values.
+how it ends the simulation, and (FMI 3.0) the Binary values. An `IsolatedInstance` (isolated.py)
+is an `Instance` too, whose FMU runs in a process of its own.
 
 The hot path (`set_inputs`, `get_outputs`, `do_step`) calls the FMU's C functions directly with
 ctypes arrays built once by `configure`: one batched set per type and step over the connected
