@@ -32,7 +32,10 @@ from quadcosim.orchestrator.runs.prepare import RunOptions, prepare
 from quadcosim.orchestrator.runs.run import execute
 from quadcosim.orchestrator.systems.system import Connection, Endpoint, check_system
 from quadcosim.orchestrator.systems.system_file import read_system, write_system
+from quadcosim.quadrotor import QUADROTOR
 from quadcosim.quadrotor.system import default_system
+from quadcosim.sweep.params import parse_param
+from quadcosim.sweep.runner import SweepOptions, run_sweep
 from tests.support import faults
 from tests.support.c_fmus import CRASH_KINDS, build_crasher, build_terminator, build_types
 from tests.support.c_fmus3 import build_types3
@@ -140,6 +143,23 @@ def test_ctrl_c_stops_an_isolated_run_at_a_point_and_ends_its_worker(tmp_path):
     assert 0 < record["figures"]["end_time_s"] < 100
     with pytest.raises(ProcessLookupError):
         os.killpg(run.pid, 0)  # nothing of the group is left
+
+
+def test_a_sweep_goes_on_after_a_run_whose_isolated_fmu_crashed(crasher, tmp_path):
+    """The quadrotor plus an unconnected Crasher, isolated, on one worker: the run that crashes is
+    a failed row, and the next run gets a new worker process for it."""
+    system = default_system()
+    system.instances["crash"] = crasher
+    path = write_system(system, tmp_path / "system.toml")
+    summary = run_sweep(
+        quadcosim.load_scenario("hover-recovery"),
+        RunOptions(stop=0.2, system=path, isolate=("crash",)),
+        SweepOptions([parse_param("crash.crash_step=0,50,1000")], tmp_path / "sweep", False, progress=False,
+                     workers=1),
+        QUADROTOR,
+    )  # fmt: skip
+    assert [row["complete"] for row in summary.rows] == [True, False, True]
+    assert summary.rows[1]["error"] == "crash: the FMU's process died of SIGSEGV at t = 0.049 s (isolated)"
 
 
 # ------------------------------------------------------------------------------ a truncated binary
