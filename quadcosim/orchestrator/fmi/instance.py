@@ -6,7 +6,8 @@
 alike through its version's table (`Version`: the functions' names, the status names, the FMU
 state's handle, the argument layout of a batched call); a subclass holds only what its standard
 does its own way: instantiation and the routing of messages, the experiment's times, a step and
-how it ends the simulation, and (FMI 3.0) the Binary values.
+how it ends the simulation, and (FMI 3.0) the Binary values. An `IsolatedInstance` (isolated.py)
+is an `Instance` too, whose FMU runs in a process of its own.
 
 The hot path (`set_inputs`, `get_outputs`, `do_step`) calls the FMU's C functions directly with
 ctypes arrays built once by `configure`: one batched set per type and step over the connected
@@ -131,6 +132,7 @@ class Terminated(Exception):
         super().__init__(f"{slave.name} ended the simulation at t = {time:.9g} s ({why})")
         self.slave = slave
         self.time = time
+        self.why = why
 
 
 class InstanceError(RunError):
@@ -151,6 +153,16 @@ class Instance:
     VERSION: Version  # the subclass's
 
     def __init__(self, name: str, info: FmuInfo, keep_messages: int = 20):
+        self._fields(name, info, keep_messages)
+        self._fmu = self.VERSION.fmu(
+            guid=info.guid, unzipDirectory=str(extract_fmu(info)), modelIdentifier=info.model_identifier,
+            instanceName=name,
+        )  # fmt: skip
+        self._dll = self._fmu.dll
+        self._do_step_fn = getattr(self._dll, self.VERSION.name("DoStep"))
+
+    def _fields(self, name: str, info: FmuInfo, keep_messages: int) -> None:
+        """What every instance holds before its FMU is loaded (an isolated one never loads it here)."""
         self.name = name
         self.info = info
         self.time = 0.0  # current communication point [s]
@@ -164,12 +176,6 @@ class Instance:
         self._component = None
         self._initialized = False
         self._experiment: tuple[float, float | None] = (0.0, None)  # (start, stop) [s]
-        self._fmu = self.VERSION.fmu(
-            guid=info.guid, unzipDirectory=str(extract_fmu(info)), modelIdentifier=info.model_identifier,
-            instanceName=name,
-        )  # fmt: skip
-        self._dll = self._fmu.dll
-        self._do_step_fn = getattr(self._dll, self.VERSION.name("DoStep"))
         #: per kind of batched call: (batch, function name, orders or None) of each, in order
         self._calls: dict[str, tuple] = {"set": (), "get": (), "rates": (), "derivatives": ()}
         self._set_calls: tuple = ()  # (FMI function, its arguments after the component, its name)
@@ -339,16 +345,21 @@ class Instance:
         """The batches of `set_rates` (the continuous Real `inputs`; FMI 2.0 only) and
         `get_derivatives` (the continuous Real `outputs`), both of order 1."""
         version = self.VERSION
-        if inputs and version.input_derivatives is None:
-            raise ValueError(f"{self.name}: FMI {version.fmi}.0 co-simulation sets no input derivatives")
-        self.rates = Batch(inputs, TYPES["Float64"], "", version.real) if inputs else None
-        self.derivatives = Batch(outputs, TYPES["Float64"], "", version.real) if outputs else None
+        self._derivative_batches(inputs, outputs)
         self._calls["rates"] = self._order_one(self.rates, version.input_derivatives)
         self._calls["derivatives"] = self._order_one(self.derivatives, version.output_derivatives)
         self._rate_calls, self._derivative_calls = (
             tuple((getattr(self._dll, name), self._arguments(b, orders), name) for b, name, orders in calls)
             for calls in (self._calls["rates"], self._calls["derivatives"])
         )
+
+    def _derivative_batches(self, inputs: list[Variable], outputs: list[Variable]) -> None:
+        """The `rates` batch of `inputs` and the `derivatives` batch of `outputs` (None: none)."""
+        version = self.VERSION
+        if inputs and version.input_derivatives is None:
+            raise ValueError(f"{self.name}: FMI {version.fmi}.0 co-simulation sets no input derivatives")
+        self.rates = Batch(inputs, TYPES["Float64"], "", version.real) if inputs else None
+        self.derivatives = Batch(outputs, TYPES["Float64"], "", version.real) if outputs else None
 
     def _order_one(self, batch: Batch | None, name: str | None) -> tuple:
         if batch is None:
