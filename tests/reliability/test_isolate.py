@@ -30,7 +30,6 @@ from quadcosim.orchestrator.fmi.fmu import read_fmu
 from quadcosim.orchestrator.fmi.isolated import load_check
 from quadcosim.orchestrator.runs.prepare import RunOptions, prepare
 from quadcosim.orchestrator.runs.run import execute
-from quadcosim.orchestrator.systems.system import Connection, Endpoint, check_system
 from quadcosim.orchestrator.systems.system_file import read_system, write_system
 from quadcosim.quadrotor import QUADROTOR
 from quadcosim.quadrotor.system import default_system
@@ -39,7 +38,6 @@ from quadcosim.sweep.runner import SweepOptions, run_sweep
 from tests.support import faults
 from tests.support.c_fmus import CRASH_KINDS, build_crasher, build_terminator, build_types
 from tests.support.c_fmus3 import build_types3
-from tests.support.small_fmus import build_lag
 
 
 @pytest.fixture(scope="module")
@@ -100,15 +98,6 @@ def test_a_crash_in_an_fmu_not_isolated_still_kills_the_process(crasher, tmp_pat
     )  # fmt: skip
     assert done.returncode == -11, done.stderr
     assert not out.exists() or not list(out.iterdir())
-
-
-@pytest.fixture(scope="module")
-def faulty(tmp_path_factory):
-    """The quadrotor plus `fault`, a lag FMU on body.phi that fails when told (fail_at, discard_at)."""
-    system = default_system()
-    system.instances["fault"] = build_lag(tmp_path_factory.mktemp("lag"))
-    system.connections.append(Connection(Endpoint("body", "phi"), Endpoint("fault", "u")))
-    return check_system(system)
 
 
 @pytest.mark.parametrize("case", ["fail", "discard"])

@@ -28,11 +28,10 @@ from quadcosim.orchestrator.fmi.fmu import read_fmu
 from quadcosim.orchestrator.runs.prepare import RunOptions, prepare
 from quadcosim.orchestrator.runs.run import execute
 from quadcosim.orchestrator.systems.ssp import write_ssp
-from quadcosim.orchestrator.systems.system import Connection, Endpoint, check_system
+from quadcosim.orchestrator.systems.system import check_system
 from quadcosim.quadrotor.system import default_system
 from tests.support import faults
 from tests.support.cache import fresh_cache
-from tests.support.small_fmus import build_lag
 
 pytestmark = pytest.mark.slow  # long runs, memory, Ctrl-C
 
@@ -89,15 +88,6 @@ def live_slave_objects() -> int:
 @pytest.fixture(scope="module")
 def fmus(tmp_path_factory):
     return faults.all_fmus(tmp_path_factory.mktemp("native"))
-
-
-@pytest.fixture(scope="module")
-def faulty(tmp_path_factory):
-    """The quadrotor plus `fault`, a lag FMU on body.phi that fails when told (fail_at, discard_at)."""
-    system = default_system()
-    system.instances["fault"] = build_lag(tmp_path_factory.mktemp("lag"))
-    system.connections.append(Connection(Endpoint("body", "phi"), Endpoint("fault", "u")))
-    return check_system(system)
 
 
 class Counted(Instances):
