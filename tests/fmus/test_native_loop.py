@@ -53,6 +53,7 @@ def test_each_description_declares_the_pythonfmu_blocks_variables_and_capabiliti
             assert ours == theirs, unknowns
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("scenario", SCENARIOS)
 def test_the_all_native_loop_is_the_pythonfmu_loop(natives, scenario):
     reference = quadcosim.run(scenario)

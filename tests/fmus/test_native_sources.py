@@ -16,6 +16,8 @@ from fmpy.validation import validate_fmu
 
 from quadcosim.fmus.native.build import MODELS, build_all
 
+pytestmark = [pytest.mark.slow, pytest.mark.peers]  # compiles sources, runs fmutool and valgrind
+
 #: Start values that make each FMU do something over its default experiment.
 START = {
     "PropulsionNative": {"V1": 6.5, "V2": 5.8, "V3": 6.1, "V4": 14.0, "switching": "speed"},

@@ -42,6 +42,7 @@ def test_the_kernel_and_its_mirrors_agree():
     assert f"qc_op {ctypes.sizeof(kernel_module.Op)}\n" in layout and "qc_run.status " in layout
 
 
+@pytest.mark.slow  # compiles a kernel
 def test_a_field_added_to_kernel_c_alone_is_refused_and_runs_take_the_python_path(
     monkeypatch, calls, tmp_path
 ):

@@ -39,6 +39,8 @@ from tests.support import faults
 from tests.support.c_fmus import CRASH_KINDS, build_crasher, build_terminator, build_types
 from tests.support.c_fmus3 import build_types3
 
+pytestmark = pytest.mark.slow  # each test starts worker processes
+
 
 @pytest.fixture(scope="module")
 def crasher() -> Path:
@@ -86,7 +88,6 @@ def test_a_crash_through_the_cli_exits_1_and_keeps_the_files(crasher, tmp_path, 
     assert len((out / "Crasher.csv").read_text().splitlines()) == 1 + 3  # header, t = 0, 0.1, 0.2
 
 
-@pytest.mark.slow
 def test_a_crash_in_an_fmu_not_isolated_still_kills_the_process(crasher, tmp_path):
     """What isolation is for: the same run in one process dies of the signal, and writes nothing.
     Crasher's binary passes the load check, so it is not isolated unless asked."""
@@ -114,7 +115,6 @@ def test_an_fmu_failing_in_its_own_process_fails_as_in_one(case, faulty):
     assert same(plain, isolated)
 
 
-@pytest.mark.slow
 def test_ctrl_c_stops_an_isolated_run_at_a_point_and_ends_its_worker(tmp_path):
     """Ctrl-C reaches the whole process group, the worker too: it ignores it, and the run stops at
     a communication point as in one process (exit 130, results kept), its worker ended."""
