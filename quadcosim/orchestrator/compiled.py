@@ -13,9 +13,20 @@ from ..cache import cache_dir
 
 
 def build_library(source: Path) -> Path:
-    """The C file `source` compiled into a shared library in the cache, `<cache>/kernel/<hash of
-    the source>/lib<name>.so`, once (atomically: parallel processes may build it at once);
-    OSError when there is no compiler or it fails."""
+    """The C file `source` compiled into a shared library in the cache, once.
+
+    The library is `<cache>/kernel/<hash of the source>/lib<name>.so`, built atomically: parallel
+    processes may build it at once.
+
+    Parameters:
+        source: the C file.
+
+    Returns:
+        The path of the shared library.
+
+    Raises:
+        OSError: there is no compiler, or it fails.
+    """
     folder = cache_dir() / "kernel" / hashlib.sha256(source.read_bytes()).hexdigest()[:16]
     target = folder / f"lib{source.stem}.so"
     if target.is_file():

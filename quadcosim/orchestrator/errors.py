@@ -40,13 +40,33 @@ class QuadcosimWarning(UserWarning):
 
 
 def named(option: str, *values: object) -> str:
-    """How a message names an API option with its value, or its choices: `named("master",
-    "gauss-seidel", "jacobi")` is `master='gauss-seidel' or 'jacobi'` (a path as its text)."""
+    """How a message names an API option with its value, or its choices.
+
+    `named("master", "gauss-seidel", "jacobi")` is `master='gauss-seidel' or 'jacobi'`.
+
+    Parameters:
+        option: the option's API name.
+        *values: its value, or its choices (a path as its text).
+
+    Returns:
+        `option=` and the values' reprs, joined by " or ".
+    """
     return f"{option}=" + " or ".join(repr(str(v) if hasattr(v, "__fspath__") else v) for v in values)
 
 
 def finite_number(text: str, label: str) -> float:
-    """The finite number `text` means; a UserError "<label> '<text>' is not a number/finite" otherwise."""
+    """The finite number `text` means.
+
+    Parameters:
+        text: the number as written.
+        label: what it is, for the message.
+
+    Returns:
+        The number.
+
+    Raises:
+        UserError: "<label> '<text>' is not a number", or "... is not finite".
+    """
     try:
         value = float(text)
     except ValueError:

@@ -4,7 +4,15 @@ from __future__ import annotations
 
 
 def columns(rows: list[list[str]], right: set[int] = frozenset()) -> list[str]:
-    """Rows of cells as aligned text: each column as wide as its widest cell (`right`: right-aligned)."""
+    """Rows of cells as aligned text: each column as wide as its widest cell.
+
+    Parameters:
+        rows: the rows, each a list of cells.
+        right: the indices of the columns to right-align (default: none).
+
+    Returns:
+        One line per row, trailing spaces stripped.
+    """
     widths = [max(len(cell) for cell in column) for column in zip(*rows)]
     return [
         "  ".join(

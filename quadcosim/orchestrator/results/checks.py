@@ -51,7 +51,18 @@ class Check:
 
     @classmethod
     def parse(cls, table: dict, where: str) -> Check:
-        """A check from its TOML table; UserError naming `where` (file, line) and the key."""
+        """A check from its TOML table.
+
+        Parameters:
+            table: the check's TOML table.
+            where: the file and line, for the message.
+
+        Returns:
+            The Check.
+
+        Raises:
+            UserError: a mistake in the table, naming `where` and the key.
+        """
         kind = table.get("kind")
         if not isinstance(kind, str) or kind not in KINDS:
             raise UserError(f"{where}: check kind {kind!r}: expected one of {', '.join(KINDS)}")
@@ -79,15 +90,29 @@ class Check:
         return cls(kind, table["variable"], limits, window["after"], window["before"], note)
 
     def window_end(self, stop_time: float) -> float:
-        """Where the check's window ends in a run written to stop at `stop_time` [s]."""
+        """Where the check's window ends.
+
+        Parameters:
+            stop_time: the stop time of the run it is written for [s].
+
+        Returns:
+            The end of the window [s].
+        """
         return stop_time if self.before is None else self.before
 
     def evaluate(self, time: np.ndarray, x: np.ndarray, stop_time: float | None = None) -> CheckResult:
         """PASS or FAIL on the samples x at `time` (inside the window).
 
-        `stop_time` [s] is the stop time the check was written for (its scenario's): a run that
-        stops before the window ends cannot judge it, and the check is not judged (its value is
-        still measured on what the run has).
+        A run that stops before the window ends cannot judge the check, and it is not judged (its value
+        is still measured on what the run has).
+
+        Parameters:
+            time: the sample times [s].
+            x: the samples.
+            stop_time: the stop time the check was written for (its scenario's) [s] (default: none).
+
+        Returns:
+            The CheckResult.
         """
         keep = np.ones(len(time), dtype=bool)
         if self.after is not None:
@@ -199,7 +224,16 @@ class CheckResult:
 
 
 def settling_time(t: np.ndarray, x: np.ndarray, band: float) -> float:
-    """Time from t[0] after which |x - x[-1]| stays within band * |x[0] - x[-1]| [s]."""
+    """Time from t[0] after which |x - x[-1]| stays within band * |x[0] - x[-1]|.
+
+    Parameters:
+        t: the sample times [s].
+        x: the samples.
+        band: the band, a fraction of the step |x[0] - x[-1]|.
+
+    Returns:
+        The settling time [s].
+    """
     final = x[-1]
     width = band * abs(x[0] - final)
     outside = np.nonzero(np.abs(x - final) > width)[0]

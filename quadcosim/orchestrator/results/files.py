@@ -46,9 +46,18 @@ def _versions() -> dict[str, str]:
 
 
 def write_csv(result: Result, path: Path) -> Path:
-    """The columns as CSV (`time` first), into a new file that then replaces `path` (a reader
-    sees the old file or the new one; and on a file system that discards freed blocks, as here,
-    truncating the old file in place cost more than writing a new one). Returns `path`."""
+    """The columns as CSV (`time` first), into a new file that then replaces `path`.
+
+    A reader sees the old file or the new one; and on a file system that discards freed blocks, as
+    here, truncating the old file in place cost more than writing a new one.
+
+    Parameters:
+        result: the Result.
+        path: the CSV file.
+
+    Returns:
+        `path`.
+    """
     path.parent.mkdir(parents=True, exist_ok=True)
     new = path.with_name(f".{path.name}.{os.getpid()}.tmp")
     try:
@@ -91,7 +100,15 @@ def _quoted(text: str) -> str:
 
 
 def write_parquet(result: Result, path: Path) -> Path:
-    """The columns as a Parquet table (`time` first), with each column's unit in its metadata."""
+    """The columns as a Parquet table (`time` first), with each column's unit in its metadata.
+
+    Parameters:
+        result: the Result.
+        path: the Parquet file.
+
+    Returns:
+        `path`.
+    """
     try:
         import pyarrow as pa
         import pyarrow.parquet as pq
@@ -110,8 +127,18 @@ def write_parquet(result: Result, path: Path) -> Path:
 
 
 def write_json(result: Result, path: Path) -> Path:
-    """`settings`, `figures`, the checks' results, the unit of every column and, when there are
-    any, the run's warnings and, when asked, the error estimate."""
+    """The run's description as JSON.
+
+    It holds `settings`, `figures`, the checks' results, the unit of every column and, when there
+    are any, the run's warnings and, when asked, the error estimate.
+
+    Parameters:
+        result: the Result.
+        path: the JSON file.
+
+    Returns:
+        `path`.
+    """
     document = {
         "settings": result.settings,
         "figures": result.figures,
@@ -128,8 +155,17 @@ def write_json(result: Result, path: Path) -> Path:
 
 
 def save(result: Result, folder: Path, plot: bool = True, parquet: bool = False) -> dict[str, Path]:
-    """NAME.csv, NAME.json, with `parquet` NAME.parquet and (with `plot`, when anything was
-    recorded) NAME.png in `folder`."""
+    """Write NAME.csv, NAME.json, with `parquet` NAME.parquet and with `plot` NAME.png in `folder`.
+
+    Parameters:
+        result: the Result.
+        folder: the folder.
+        plot: write NAME.png, when anything was recorded.
+        parquet: write NAME.parquet.
+
+    Returns:
+        The kind of file (`csv`, `json`, `parquet`, `png`) -> its path, for the files written.
+    """
     files = {
         "csv": write_csv(result, folder / f"{result.name}.csv"),
         "json": write_json(result, folder / f"{result.name}.json"),
@@ -143,7 +179,14 @@ def save(result: Result, folder: Path, plot: bool = True, parquet: bool = False)
 
 
 def load_csv(path: str | Path) -> dict[str, np.ndarray]:
-    """The columns of a result CSV by name (`time` first): numbers as float64, Strings as str."""
+    """The columns of a result CSV by name (`time` first): numbers as float64, Strings as str.
+
+    Parameters:
+        path: the CSV file.
+
+    Returns:
+        Column name -> its values.
+    """
     path = Path(path)
     with open(path, newline="") as f:
         header = next(csv.reader([f.readline().strip()]))

@@ -35,10 +35,21 @@ FAILED = "tab:red"
 def plot_result(
     result: Result, path: Path | None = None, reference: dict | None = None, dpi: int = 110
 ) -> Figure:
-    """The panels of `result.panels` that have a recorded curve (else up to 8 outputs in one
-    panel), against time [s]; with `reference` (column -> values on `result.time`), each curve's
-    reference as a thin black dashed line over it. Written to `path` when given. Returns the
-    matplotlib Figure, made without pyplot: the caller's backend (a notebook's) is left alone."""
+    """The recorded panels of `result`, against time [s], as a matplotlib Figure.
+
+    The panels are those of `result.panels` that have a recorded curve (else up to 8 outputs in one
+    panel). The Figure is made without pyplot: the caller's backend (a notebook's) is left alone.
+
+    Parameters:
+        result: the Result.
+        path: where to write the figure (default: not written).
+        reference: column -> values on `result.time`, each drawn as a thin black dashed line over
+            its curve (default: none).
+        dpi: the resolution [dots per inch].
+
+    Returns:
+        The matplotlib Figure.
+    """
     t, columns = result.time, result.columns
     panels = [p for p in result.panels if any(name in columns for name, _ in p.curves)]
     if not panels:

@@ -9,7 +9,16 @@ from .richardson import summary
 
 
 def describe(result: Result, files: dict[str, Path], verbose: bool = True) -> str:
-    """Checks and figures of one run, and the files written, as printed by `quadcosim run`."""
+    """Checks and figures of one run, and the files written, as printed by `quadcosim run`.
+
+    Parameters:
+        result: the Result.
+        files: the kind of file -> its path, for the files written.
+        verbose: add the master, step, stop time, order and coupling.
+
+    Returns:
+        The text, lines joined.
+    """
     s, o = result.settings, result.outcome
     lines = [f"{result.name}: {result.description}"]
     if verbose:
@@ -56,7 +65,14 @@ def describe(result: Result, files: dict[str, Path], verbose: bool = True) -> st
 
 
 def table(results: list[Result]) -> str:
-    """The PASS/FAIL table of `quadcosim check`, then the lines of every check that failed."""
+    """The PASS/FAIL table of `quadcosim check`, then the lines of every check that failed.
+
+    Parameters:
+        results: the Results of the runs.
+
+    Returns:
+        The text, lines joined.
+    """
     width = max([24] + [len(r.name) for r in results])
     head = f"{'scenario':{width}s} {'passed':>7s} {'not judged':>10s}  result  {'wall [s]':>8s}"
     lines = [head, "-" * len(head)]

@@ -19,13 +19,30 @@ from .result import Result
 
 
 def coupling_order(master: str, coupling: str, ramps: list[str]) -> int:
-    """The order p of a fixed-step run's error in its step."""
+    """The order p of a fixed-step run's error in its step.
+
+    Parameters:
+        master: the master algorithm.
+        coupling: the coupling.
+        ramps: the connections passed as ramps.
+
+    Returns:
+        The order p.
+    """
     return 2 if master == "gauss-seidel" and coupling == "derivatives" and ramps else 1
 
 
 def estimate(result: Result, finer: Result, order: int) -> dict[str, float]:
-    """`instance.variable` -> the estimated largest error of `result` over its points [the
-    variable's unit], from `finer`, the same run at half the step; Real columns only."""
+    """The estimated largest error of `result` over its points, per Real column.
+
+    Parameters:
+        result: the run.
+        finer: the same run at half the step.
+        order: the order p of the run's error in its step.
+
+    Returns:
+        `instance.variable` -> the estimated largest error [the variable's unit]; Real columns only.
+    """
     t, t2 = result.time, finer.time
     k = np.clip(np.searchsorted(t2, t), 0, len(t2) - 1)
     if len(t) == 0 or np.any(np.abs(t2[k] - t) > 1e-9 * np.maximum(1.0, np.abs(t))):
@@ -39,7 +56,15 @@ def estimate(result: Result, finer: Result, order: int) -> dict[str, float]:
 
 
 def summary(estimates: dict[str, float], units: dict[str, str | None]) -> list[str]:
-    """One line per unit: the variable with the largest estimate, and how many share the unit."""
+    """One line per unit: the variable with the largest estimate, and how many share the unit.
+
+    Parameters:
+        estimates: `instance.variable` -> its estimated error [its unit].
+        units: `instance.variable` -> its unit (None: no unit).
+
+    Returns:
+        The lines.
+    """
     by_unit: dict[str, list[tuple[float, str]]] = {}
     for name, value in estimates.items():
         by_unit.setdefault(units.get(name) or "(no unit)", []).append((value, name))

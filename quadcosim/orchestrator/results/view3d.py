@@ -32,7 +32,16 @@ DISC = 24
 
 
 def rotations(phi, theta, psi) -> np.ndarray:
-    """R = Rz(psi) Ry(theta) Rx(phi) for each sample: shape (n, 3, 3), body frame to inertial."""
+    """R = Rz(psi) Ry(theta) Rx(phi) for each sample, body frame to inertial.
+
+    Parameters:
+        phi: the roll angles [rad].
+        theta: the pitch angles [rad].
+        psi: the yaw angles [rad].
+
+    Returns:
+        The rotation matrices, shape (n, 3, 3).
+    """
     phi, theta, psi = (np.atleast_1d(np.asarray(a, dtype=float)) for a in (phi, theta, psi))
     cf, sf, ct, st, cp, sp = np.cos(phi), np.sin(phi), np.cos(theta), np.sin(theta), np.cos(psi), np.sin(psi)
     return np.stack(
@@ -72,13 +81,28 @@ class Flight:
         self.half = max(extent / 2 + 1.1 * self.size, 1.8 * self.size)
 
     def at(self, t: float) -> int:
-        """The index of the last sample at or before t [s]."""
+        """The index of the last sample at or before t.
+
+        Parameters:
+            t: the time [s].
+
+        Returns:
+            The sample's index.
+        """
         return max(0, int(np.searchsorted(self.time, t + 1e-12, side="right")) - 1)
 
     def snapshots(self, n: int) -> list[int]:
-        """n sample indices spread over what happens: equal steps of motion (distance over the body
-        size plus turned angle), so a transient gets the snapshots it needs; even in time when
-        nothing moves."""
+        """n sample indices spread over what happens.
+
+        They are equal steps of motion (distance over the body size plus turned angle), so a transient
+        gets the snapshots it needs; even in time when nothing moves.
+
+        Parameters:
+            n: how many.
+
+        Returns:
+            The sample indices.
+        """
         moved = np.linalg.norm(np.diff(self.position, axis=0), axis=1) / self.size
         turned = np.linalg.norm(np.diff(self.attitude, axis=0), axis=1)
         progress = np.r_[0.0, np.cumsum(moved + turned)]
@@ -169,8 +193,21 @@ def _floor(ax, flight: Flight, upto: int | None = None):
 def plot3d(
     time, columns: dict[str, np.ndarray], body: Body, path: Path | None = None, title: str = "", n: int = 6
 ):
-    """The trajectory in 3D with the body at n instants spread over what happens, and the body's
-    attitude alone at the same instants; written to `path` (PNG) when given. Returns the Figure."""
+    """The trajectory in 3D with the body at n instants, and the body's attitude alone at the same instants.
+
+    The instants are spread over what happens (`Flight.snapshots`).
+
+    Parameters:
+        time: the sample times [s].
+        columns: column name -> its values (the body's position [m] and attitude [rad] among them).
+        body: the Body: which columns to read, and its shape [m].
+        path: where to write the figure, as PNG (default: not written).
+        title: the figure's title (default: none).
+        n: how many instants.
+
+    Returns:
+        The Figure.
+    """
     flight = Flight(time, columns, body)
     fig = Figure(figsize=(12, 6.2), layout="constrained")
     grid = fig.add_gridspec(2, 5, width_ratios=(1.25, 1.25, 1, 1, 1))
@@ -244,10 +281,27 @@ def animate(
     dpi: int = 80,
     progress: Callable[[float], None] | None = None,
 ) -> Path:
-    """Write the flight as an animation to `path`: a GIF (Pillow) or an MP4 (ffmpeg). `speed`
-    simulated seconds play in one second, at `fps` frames a second, up to `until` [s] (default:
-    the end). `progress` is called with the fraction of frames written. UserError for a format
-    it cannot write."""
+    """Write the flight as an animation to `path`: a GIF (Pillow) or an MP4 (ffmpeg).
+
+    Parameters:
+        time: the sample times [s].
+        columns: column name -> its values (the body's position [m] and attitude [rad] among them).
+        body: the Body: which columns to read, and its shape [m].
+        path: the file, `.gif` or `.mp4`.
+        title: the animation's title (default: none).
+        fps: frames a second [1/s].
+        speed: the simulated seconds played in one second [s/s].
+        until: the last time shown [s] (default: the end).
+        size: the figure's size [in].
+        dpi: the resolution [dots per inch].
+        progress: called with the fraction of frames written (default: none).
+
+    Returns:
+        `path`.
+
+    Raises:
+        UserError: a format it cannot write.
+    """
     path = Path(path)
     writers = {".gif": "pillow", ".mp4": "ffmpeg"}
     writer = writers.get(path.suffix.lower())
