@@ -116,7 +116,14 @@ class FmuInfo:
         return self.path.name
 
     def unit_of(self, name: str) -> str | None:
-        """The unit of a variable, or of an array's element `x[2]`."""
+        """The unit of a variable, or of an array's element `x[2]`.
+
+        Parameters:
+            name: the variable's or the element's name.
+
+        Returns:
+            Its unit, or None when it has none.
+        """
         return self.variables[name.partition("[")[0] if name not in self.variables else name].unit
 
 
@@ -125,7 +132,14 @@ _HASHES: dict[tuple[str, int, int], str] = {}
 
 
 def file_hash(path: Path) -> str:
-    """SHA-256 of a file, memoised by path, modification time and size."""
+    """SHA-256 of a file, memoised by path, modification time and size.
+
+    Parameters:
+        path: the file.
+
+    Returns:
+        The hash, in hexadecimal.
+    """
     stat = path.stat()
     key = (str(path.resolve()), stat.st_mtime_ns, stat.st_size)
     if key not in _HASHES:
@@ -171,11 +185,19 @@ def _experiment(experiment) -> tuple[float | None, float | None, float | None]:
 
 
 def refuse_invalid(path: Path) -> None:
-    """UserError naming the first problem fmpy's validation finds in the FMU's modelDescription.xml
-    (its XML schema, unique names, FMI 3.0's unique value references, defined units and types,
-    start values its types hold), and how many there are. The ModelStructure is not held to the
-    standard's letter: pythonfmu's own FMUs leave it out, and an output without dependencies is
-    taken to depend on every input."""
+    """Refuse an FMU whose modelDescription.xml fmpy's validation finds a problem in.
+
+    fmpy checks its XML schema, unique names, FMI 3.0's unique value references, defined units and
+    types, and start values its types hold. The ModelStructure is not held to the standard's letter:
+    pythonfmu's own FMUs leave it out, and an output without dependencies is taken to depend on
+    every input.
+
+    Parameters:
+        path: the FMU file.
+
+    Raises:
+        UserError: naming the first problem, and how many there are.
+    """
     try:
         read_model_description(str(path), validate=True)
     except Exception as error:  # fmpy's ValidationError, or what its reader raises on the way
@@ -185,7 +207,17 @@ def refuse_invalid(path: Path) -> None:
 
 
 def read_fmu(path: str | Path) -> FmuInfo:
-    """The description of an FMI 2.0 or 3.0 co-simulation FMU; UserError naming the file when unusable."""
+    """The description of an FMI 2.0 or 3.0 co-simulation FMU.
+
+    Parameters:
+        path: the FMU file.
+
+    Returns:
+        Its FmuInfo.
+
+    Raises:
+        UserError: naming the file, when it is unusable.
+    """
     path = Path(path)
     if not path.is_file():
         raise UserError(f"{path}: no such FMU file")
@@ -260,12 +292,28 @@ def read_fmu(path: str | Path) -> FmuInfo:
 
 
 def extract_fmu(info: FmuInfo) -> Path:
-    """The directory the FMU is unpacked in, unpacking it on first use."""
+    """The directory the FMU is unpacked in, unpacking it on first use.
+
+    Parameters:
+        info: the FMU's description.
+
+    Returns:
+        The directory.
+    """
     return extract_once(info.path, cache_dir() / "fmus" / info.sha256, "modelDescription.xml")
 
 
 def extract_once(archive: Path, target: Path, marker: str) -> Path:
-    """Unpack `archive` into `target` unless `target/marker` exists (safe against concurrent runs)."""
+    """Unpack `archive` into `target` unless `target/marker` exists (safe against concurrent runs).
+
+    Parameters:
+        archive: the zip archive.
+        target: the directory to unpack into.
+        marker: the name of the file in `target` that says it is unpacked.
+
+    Returns:
+        `target`.
+    """
     if (target / marker).is_file():
         return target
     target.parent.mkdir(parents=True, exist_ok=True)
@@ -283,7 +331,14 @@ def extract_once(archive: Path, target: Path, marker: str) -> Path:
 
 
 def unsafe_member(member: zipfile.ZipInfo) -> str | None:
-    """Why a zip member must not be extracted (a path leaving the target, or a symlink), or None."""
+    """Why a zip member must not be extracted (a path leaving the target, or a symlink).
+
+    Parameters:
+        member: the zip member.
+
+    Returns:
+        The reason, or None when it is safe.
+    """
     name = member.filename
     parts = name.replace("\\", "/").split("/")
     if name.startswith(("/", "\\")) or (len(name) > 1 and name[1] == ":"):
@@ -296,7 +351,15 @@ def unsafe_member(member: zipfile.ZipInfo) -> str | None:
 
 
 def refuse_unsafe_members(archive: Path, members: list[zipfile.ZipInfo]) -> None:
-    """UserError naming the first member of `archive` that `unsafe_member` refuses."""
+    """Refuse the members of `archive` that `unsafe_member` refuses.
+
+    Parameters:
+        archive: the zip archive, for the message.
+        members: its members.
+
+    Raises:
+        UserError: naming the first member refused.
+    """
     for member in members:
         reason = unsafe_member(member)
         if reason:
@@ -304,7 +367,15 @@ def refuse_unsafe_members(archive: Path, members: list[zipfile.ZipInfo]) -> None
 
 
 def safe_extract(archive: Path, target: Path) -> None:
-    """Extract a zip archive after checking every member; UserError naming the first bad one."""
+    """Extract a zip archive after checking every member.
+
+    Parameters:
+        archive: the zip archive.
+        target: the directory to extract into.
+
+    Raises:
+        UserError: naming the first bad member.
+    """
     with zipfile.ZipFile(archive) as zf:
         refuse_unsafe_members(archive, zf.infolist())
         zf.extractall(target)

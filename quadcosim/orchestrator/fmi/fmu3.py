@@ -31,7 +31,14 @@ class Type:
     high: int | None = None
 
     def holds(self, other: Type) -> bool:
-        """True when every value of `other` is a value of this type (a connection other -> self)."""
+        """Whether every value of `other` is a value of this type (a connection other -> self).
+
+        Parameters:
+            other: the type of the connection's source.
+
+        Returns:
+            True when it is.
+        """
         if self.kind != other.kind:
             return False
         if self.kind == "Real":
@@ -65,21 +72,44 @@ FMI2_AS_FMI3 = {"Real": "Float64", "Integer": "Int32", "Enumeration": "Int32", "
 
 
 def value_type(type_name: str) -> Type:
-    """The FMI 3.0 Type of an FMI 2.0 or 3.0 type name, for connecting and setting values (an
-    Enumeration counts as FMI 2.0's, an Int32; an FMI 3.0 slave exchanges it as Int64, TYPES)."""
+    """The FMI 3.0 Type of an FMI 2.0 or 3.0 type name, for connecting and setting values.
+
+    An Enumeration counts as FMI 2.0's, an Int32; an FMI 3.0 slave exchanges it as Int64 (TYPES).
+
+    Parameters:
+        type_name: the type's name (`Real`, `Float64`, `Enumeration`, ...).
+
+    Returns:
+        The Type.
+    """
     return TYPES[FMI2_AS_FMI3.get(type_name, type_name)]
 
 
 def element_names(name: str, shape: tuple[int, ...]) -> list[str]:
-    """The names of an array's elements in row-major order (`x[1]`, ... or `m[1,1]`, `m[1,2]`, ...);
-    `[name]` for a scalar."""
+    """The names of an array's elements in row-major order.
+
+    Parameters:
+        name: the variable's name.
+        shape: its dimensions (`()` for a scalar).
+
+    Returns:
+        `x[1]`, ... or `m[1,1]`, `m[1,2]`, ...; `[name]` for a scalar.
+    """
     if not shape:
         return [name]
     return [f"{name}[{','.join(map(str, k))}]" for k in itertools.product(*(range(1, n + 1) for n in shape))]
 
 
 def refuse_unsupported(md, path) -> None:
-    """UserError naming the first FMI 3.0 feature of `md` this master does not run: clocks."""
+    """Refuse an FMI 3.0 feature of `md` this master does not run: clocks.
+
+    Parameters:
+        md: the FMU's model description (fmpy's).
+        path: the FMU file, for the message.
+
+    Raises:
+        UserError: naming the first such feature.
+    """
     clocks = [v.name for v in md.modelVariables if v.type == "Clock" or v.clocks]
     if clocks:
         raise UserError(

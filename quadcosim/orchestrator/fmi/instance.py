@@ -58,7 +58,15 @@ def any_fatal() -> bool:
 
 
 def open_instance(name: str, info: FmuInfo) -> Instance:
-    """An instance of the FMU, named `name`, of its FMI version (not instantiated yet)."""
+    """An instance of the FMU, of its FMI version (not instantiated yet).
+
+    Parameters:
+        name: the instance's name.
+        info: the FMU's description.
+
+    Returns:
+        The Instance (an Fmi2Instance or an Fmi3Instance).
+    """
     # the versions build on this module, so they are imported when an instance is asked for
     from .instance2 import Fmi2Instance
     from .instance3 import Fmi3Instance
@@ -82,11 +90,25 @@ class Version:
     sizes: bool  # a batched call passes the number of values after the values (FMI 3.0's nValues)
 
     def name(self, function: str) -> str:
-        """The version's name of a function both have: "DoStep" -> "fmi2DoStep"."""
+        """The version's name of a function both have: "DoStep" -> "fmi2DoStep".
+
+        Parameters:
+            function: the function's name without its prefix.
+
+        Returns:
+            The version's name of it.
+        """
         return f"fmi{self.fmi}{function}"
 
     def status(self, status: int) -> str:
-        """The name of a status value (the number itself when it is none of the standard's)."""
+        """The name of a status value.
+
+        Parameters:
+            status: the status value.
+
+        Returns:
+            Its name, or the number itself when it is none of the standard's.
+        """
         return self.statuses[status] if 0 <= status < len(self.statuses) else str(status)
 
 
@@ -194,8 +216,16 @@ class Instance:
         raise NotImplementedError
 
     def do_step(self, t: float, h: float) -> None:
-        """One step from t over h seconds; `time` becomes t + h when it succeeds. Terminated when the
-        FMU ended the simulation, InstanceError when the step failed."""
+        """One step from t over h seconds; `time` becomes t + h when it succeeds.
+
+        Parameters:
+            t: the current communication point [s].
+            h: the step [s].
+
+        Raises:
+            Terminated: the FMU ended the simulation.
+            InstanceError: the step failed.
+        """
         raise NotImplementedError
 
     def _value_type(self, variable: Variable) -> tuple[Type, str, type]:
@@ -221,7 +251,12 @@ class Instance:
 
     # -- messages -------------------------------------------------------------------------
     def log(self, status: int, text: str) -> None:
-        """Keep one message of the FMU (its white space folded)."""
+        """Keep one message of the FMU (its white space folded).
+
+        Parameters:
+            status: the message's status value.
+            text: the message.
+        """
         self.messages.append((status, " ".join(text.split())))
 
     def last_message(self) -> str:
@@ -255,19 +290,40 @@ class Instance:
         raise InstanceError(self, function, status)
 
     def failed(self, function: str, status: int):
-        """A hot-path call answered `status` (worse than Warning): raises InstanceError, or
-        Terminated where the version says the FMU ended the simulation."""
+        """A hot-path call answered `status` (worse than Warning).
+
+        Parameters:
+            function: the function called.
+            status: its status value.
+
+        Raises:
+            InstanceError: the call failed.
+            Terminated: where the version says the FMU ended the simulation.
+        """
         self._fail(function, status)
 
     def instantiate(self, start_time: float, stop_time: float | None) -> None:
-        """Instantiate (logging on) for an experiment from start_time to stop_time [s] (None: open)."""
+        """Instantiate (logging on) for an experiment from start_time to stop_time.
+
+        Parameters:
+            start_time: the experiment's start [s].
+            stop_time: its stop [s] (None: open).
+        """
         self.time, self._experiment = start_time, (start_time, stop_time)
         self._instantiate()
         self._setup_experiment()
 
     def reset(self, start_time: float, stop_time: float | None) -> bool:
-        """Reset: ready for another run, the instance kept; False (and nothing done) when the
-        instance died, its FMU answered Fatal, or it refuses the reset."""
+        """Reset: ready for another run, the instance kept.
+
+        Parameters:
+            start_time: the next experiment's start [s].
+            stop_time: its stop [s] (None: open).
+
+        Returns:
+            True when reset; False (and nothing done) when the instance died, its FMU answered Fatal,
+            or it refuses the reset.
+        """
         if self._component is None or self.dead or self._fmu.unzipDirectory in _FATAL:
             return False
         if getattr(self._dll, self.VERSION.name("Reset"))(self._component) > 1:
@@ -315,7 +371,12 @@ class Instance:
 
     # -- values by name (setup, events, tests) ---------------------------------------------
     def set_value(self, name: str, value) -> None:
-        """Set one scalar variable by name; `value` of its Python type (bytes for a Binary)."""
+        """Set one scalar variable by name.
+
+        Parameters:
+            name: the variable's name.
+            value: its value, of its Python type (bytes for a Binary).
+        """
         batch = self._batch([self.info.variables[name]])
         if batch.type == "Binary":
             batch.values[0] = value.hex().encode()
@@ -324,7 +385,14 @@ class Instance:
         self._checked(*self._exchange(batch, "Set"))
 
     def get_value(self, name: str):
-        """One variable's current value by name (float, int, bool, str or bytes; a list for an array)."""
+        """One variable's current value by name.
+
+        Parameters:
+            name: the variable's name.
+
+        Returns:
+            Its value: float, int, bool, str or bytes; a list for an array.
+        """
         variable = self.info.variables[name]
         batch = self._batch([variable])
         self._checked(*self._exchange(batch, "Get"))
@@ -333,7 +401,12 @@ class Instance:
 
     # -- the hot path -----------------------------------------------------------------------
     def configure(self, inputs: list[Variable], outputs: list[Variable]) -> None:
-        """Build the batches: `inputs` are set by `set_inputs`, `outputs` read by `get_outputs`."""
+        """Build the batches: `inputs` are set by `set_inputs`, `outputs` read by `get_outputs`.
+
+        Parameters:
+            inputs: the variables `set_inputs` sets.
+            outputs: the variables `get_outputs` reads.
+        """
         self.inputs, self.outputs = self._batches(inputs), self._batches(outputs)
         self._set_calls = tuple(self._exchange(b, "Set") for b in self.inputs)
         self._get_calls = tuple(self._exchange(b, "Get") for b in self.outputs)
@@ -342,8 +415,12 @@ class Instance:
         self._texts = tuple(b.values for b in self.outputs if b.type == "String")
 
     def configure_derivatives(self, inputs: list[Variable], outputs: list[Variable]) -> None:
-        """The batches of `set_rates` (the continuous Real `inputs`; FMI 2.0 only) and
-        `get_derivatives` (the continuous Real `outputs`), both of order 1."""
+        """The batches of `set_rates` and `get_derivatives`, both of order 1.
+
+        Parameters:
+            inputs: the continuous Real inputs `set_rates` sets (FMI 2.0 only).
+            outputs: the continuous Real outputs `get_derivatives` reads.
+        """
         version = self.VERSION
         self._derivative_batches(inputs, outputs)
         self._calls["rates"] = self._order_one(self.rates, version.input_derivatives)
@@ -367,7 +444,14 @@ class Instance:
         return ((batch, name, (self.VERSION.order * batch.nvr)(*(1,) * batch.nvr)),)
 
     def output_batch(self, kind: str) -> Batch | None:
-        """The output batch of a type by its FMI 2.0 name (Real: Float64, Integer: Int32, ...)."""
+        """The output batch of a type by its FMI 2.0 name.
+
+        Parameters:
+            kind: the type's name (Real: Float64, Integer: Int32, ...).
+
+        Returns:
+            The Batch, or None when no output is of that type.
+        """
         return next((b for b in self.outputs if b.value_type.name == FMI2_AS_FMI3.get(kind, kind)), None)
 
     def _batch(self, variables: list[Variable]) -> Batch:
@@ -411,9 +495,16 @@ class Instance:
         self._batched(self._derivative_calls)
 
     def call_specs(self, kind: str) -> tuple[CallSpec, ...] | None:
-        """The C calls of `set_inputs` (kind "set"), `get_outputs` ("get"), `set_rates` ("rates"),
-        `get_derivatives` ("derivatives") or `do_step` ("step"), in the order they are made; None
-        when one of them is no single C call over its buffers (a Binary, converted in Python)."""
+        """The C calls of one method, in the order they are made.
+
+        Parameters:
+            kind: the method: `set_inputs` ("set"), `get_outputs` ("get"), `set_rates` ("rates"),
+                `get_derivatives` ("derivatives") or `do_step` ("step").
+
+        Returns:
+            Its CallSpecs; None when one of them is no single C call over its buffers (a Binary,
+            converted in Python).
+        """
         version, component = self.VERSION, self._component
         if kind == "step":
             return (CallSpec(version.fmi, version.name("DoStep"), _address(self._do_step_fn), component),)
@@ -428,18 +519,34 @@ class Instance:
 
     # -- FMU state (for rollback) -------------------------------------------------------------
     def get_state(self, state=None):
-        """The FMU state now (GetFMUState), reusing the handle `state` when given."""
+        """The FMU state now (GetFMUState).
+
+        Parameters:
+            state: a handle to reuse (default: a new one).
+
+        Returns:
+            The state's handle.
+        """
         state = self.VERSION.state() if state is None else state
         self._call(self.VERSION.name(f"Get{self.VERSION.state_name}"), ctypes.byref(state))
         return state
 
     def set_state(self, state, time: float) -> None:
-        """Back to the state saved at `time` [s] (SetFMUState)."""
+        """Back to the state saved at `time` (SetFMUState).
+
+        Parameters:
+            state: the state's handle.
+            time: the time it was saved at [s].
+        """
         self._call(self.VERSION.name(f"Set{self.VERSION.state_name}"), state)
         self.time = time
 
     def free_state(self, state) -> None:
-        """FreeFMUState; nothing when the instance or its FMU can take no more calls."""
+        """FreeFMUState; nothing when the instance or its FMU can take no more calls.
+
+        Parameters:
+            state: the state's handle.
+        """
         alive = self._component is not None and not self.dead and self._fmu.unzipDirectory not in _FATAL
         if alive and state:
             self._call(self.VERSION.name(f"Free{self.VERSION.state_name}"), ctypes.byref(state))

@@ -132,7 +132,12 @@ class Fmi2Instance(Instance):
         self._call("fmi2SetupExperiment", 0, 0.0, start, stop is not None, 0.0 if stop is None else stop)
 
     def do_step(self, t: float, h: float) -> None:
-        """fmi2DoStep from t over h seconds; `time` becomes t + h when it succeeds."""
+        """fmi2DoStep from t over h seconds; `time` becomes t + h when it succeeds.
+
+        Parameters:
+            t: the current communication point [s].
+            h: the step [s].
+        """
         self.time = t
         t0 = perf_counter_ns()
         status = self._do_step_fn(self._component, t, h, 1)
@@ -142,8 +147,16 @@ class Fmi2Instance(Instance):
         self.time = t + h
 
     def failed(self, function: str, status: int):
-        """A hot-path call answered `status` (worse than fmi2Warning): raises Terminated when a
-        discarded step ended the simulation, else InstanceError."""
+        """A hot-path call answered `status` (worse than fmi2Warning).
+
+        Parameters:
+            function: the function called.
+            status: its status value.
+
+        Raises:
+            Terminated: a discarded step ended the simulation.
+            InstanceError: otherwise.
+        """
         ended = self._terminated_at() if function == "fmi2DoStep" and status == DISCARD else None
         if ended is not None:
             self.time = ended

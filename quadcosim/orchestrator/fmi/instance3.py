@@ -110,7 +110,12 @@ class Fmi3Instance(Instance):
         return False, 0.0, start, stop is not None, stop or 0.0
 
     def do_step(self, t: float, h: float) -> None:
-        """fmi3DoStep from t over h seconds; `time` becomes t + h when it succeeds."""
+        """fmi3DoStep from t over h seconds; `time` becomes t + h when it succeeds.
+
+        Parameters:
+            t: the current communication point [s].
+            h: the step [s].
+        """
         self.time = t
         event, terminate, early, last = self._flags
         terminate.value = early.value = False

@@ -229,7 +229,14 @@ class IsolatedInstance(Instance):
         self._request("do_step", t, h)
 
     def call_specs(self, kind: str) -> None:
-        """None: the compiled kernel cannot call an FMU in another process."""
+        """None: the compiled kernel cannot call an FMU in another process.
+
+        Parameters:
+            kind: the method (as `Instance.call_specs`).
+
+        Returns:
+            None.
+        """
         return None
 
     def get_state(self, state=None):
@@ -252,10 +259,15 @@ _CHILD = "import sys; from quadcosim.orchestrator.fmi.isolated import serve; ser
 
 
 def serve(fd: int) -> None:
-    """The child's loop over the connection on file descriptor `fd`: open the instance (the first
-    call, "open", names it and gives its FmuInfo), then answer each (pending sets, method, arguments)
-    with (kind, value, time, dead, new messages) until "free"; then end at once (os._exit: an FMU's
-    library may misbehave at the interpreter's exit)."""
+    """The child's loop over the connection on file descriptor `fd`.
+
+    It opens the instance (the first call, "open", names it and gives its FmuInfo), then answers
+    each (pending sets, method, arguments) with (kind, value, time, dead, new messages) until
+    "free"; then it ends at once (os._exit: an FMU's library may misbehave at the interpreter's exit).
+
+    Parameters:
+        fd: the connection's file descriptor.
+    """
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the parent's: it stops at a point, then frees
     pipe = Connection(fd)
     new: list = []
@@ -359,7 +371,14 @@ _CHECKED: dict[str, str | None] = {}  # the FMU's hash -> what load_check found
 
 
 def binary(info: FmuInfo):
-    """The path of the FMU's shared library for this platform (unpacked), or None when it has none."""
+    """The path of the FMU's shared library for this platform (unpacked).
+
+    Parameters:
+        info: the FMU's description.
+
+    Returns:
+        The path, or None when it has none.
+    """
     from fmpy import platform, platform_tuple, sharedLibraryExtension
 
     folder = platform_tuple if info.fmi_version.startswith("3.") else platform
@@ -368,10 +387,18 @@ def binary(info: FmuInfo):
 
 
 def load_check(info: FmuInfo) -> str | None:
-    """None when the FMU's shared library loads in a child process and has its FMI functions, else
-    why not ("its process died of SIGBUS loading its binary", "its binary does not load: it lacks
-    fmi2DoStep", ...); once per FMU and process. No binary for this platform: None (loading the
-    FMU says so in one line, and nothing can crash)."""
+    """Whether the FMU's shared library loads in a child process and has its FMI functions.
+
+    Checked once per FMU and process.
+
+    Parameters:
+        info: the FMU's description.
+
+    Returns:
+        None when it does, else why not ("its process died of SIGBUS loading its binary", "its binary
+        does not load: it lacks fmi2DoStep", ...). No binary for this platform: None (loading the FMU
+        says so in one line, and nothing can crash).
+    """
     if info.sha256 not in _CHECKED:
         path = binary(info)
         _CHECKED[info.sha256] = (

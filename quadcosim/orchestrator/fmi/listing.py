@@ -7,7 +7,14 @@ from .fmu import FmuInfo
 
 
 def variables_table(info: FmuInfo) -> str:
-    """The variables of an FMU with type, causality, variability, unit, start and description."""
+    """The variables of an FMU with type, causality, variability, unit, start and description.
+
+    Parameters:
+        info: the FMU's description.
+
+    Returns:
+        The table, as aligned text.
+    """
     rows = [["name", "type", "causality", "variability", "unit", "start", "description"]]
     for v in info.variables.values():
         start = "" if v.start is None else str(v.start)
