@@ -82,7 +82,15 @@ class Moves:
 
     @classmethod
     def of(cls, moves: list[Copy | Conversion], secants: tuple[Secant, ...] = ()) -> Moves:
-        """`moves` split into copies and conversions, each in the order given, and `secants`."""
+        """`moves` split into copies and conversions, each in the order given, and `secants`.
+
+        Parameters:
+            moves: the copies and conversions.
+            secants: the ramps' secants (default: none).
+
+        Returns:
+            The Moves.
+        """
         return cls(
             tuple(m for m in moves if isinstance(m, Copy)),
             tuple(m for m in moves if isinstance(m, Conversion)),
@@ -100,7 +108,12 @@ class Moves:
             c.target[c.j] = c.factor * c.source[c.i] + c.offset
 
     def move_over(self, t: float, h: float) -> None:
-        """`move`, then the secants over the step of h [s] from t [s]."""
+        """`move`, then the secants over the step of h from t.
+
+        Parameters:
+            t: the step's start [s].
+            h: the step [s].
+        """
         self.move()
         for s in self.secants:
             s.rates[s.k] = (s.factor * s.source[s.i] + s.offset - s.target[s.j]) / h
@@ -159,7 +172,15 @@ class Node:
 
 
 def stepping_order(names: list[str], edges: set[tuple[str, str]]) -> list[str]:
-    """Topological order of `names` under `edges` (a before b), ties by position in `names`."""
+    """Topological order of `names` under `edges`, ties by position in `names`.
+
+    Parameters:
+        names: the instances' names.
+        edges: (a, b) pairs: a steps before b.
+
+    Returns:
+        The names in order.
+    """
     pending = list(names)
     before = {n: {a for a, b in edges if b == n and a != n} for n in names}
     order: list[str] = []
@@ -188,7 +209,15 @@ def _cycle(names: list[str], edges: set[tuple[str, str]]) -> list[str]:
 
 
 def couple(checked: CheckedSystem, slaves: dict[str, Instance]) -> tuple[list[Node], list[str]]:
-    """Configure every slave's batches and resolve the links; returns (nodes in order, order)."""
+    """Configure every slave's batches and resolve the links.
+
+    Parameters:
+        checked: the checked system.
+        slaves: instance name -> its Instance.
+
+    Returns:
+        (the nodes in order, the order of the instances' names).
+    """
     infos = checked.infos
     names = list(checked.system.instances)
     connected = {}
@@ -245,9 +274,19 @@ def couple(checked: CheckedSystem, slaves: dict[str, Instance]) -> tuple[list[No
 
 
 def can_ramp(source: Node, target: Node, port: Port) -> bool:
-    """True when both ends of `port` can pass it as a ramp (maxOutputDerivativeOrder >= 1 at the
-    source, FMI 2.0 or 3.0; canInterpolateInputs at the target, FMI 2.0 only; continuous scalar
-    Reals at both, FMI 3.0's Float32 and Float64)."""
+    """Whether both ends of `port` can pass it as a ramp.
+
+    That is maxOutputDerivativeOrder >= 1 at the source, FMI 2.0 or 3.0; canInterpolateInputs at the
+    target, FMI 2.0 only; continuous scalar Reals at both, FMI 3.0's Float32 and Float64.
+
+    Parameters:
+        source: the node of the connection's source.
+        target: the node of its target.
+        port: the connection.
+
+    Returns:
+        True when they can.
+    """
     ends = (port.output, port.input)
     return (
         source.slave.info.max_output_derivative_order >= 1
@@ -257,10 +296,18 @@ def can_ramp(source: Node, target: Node, port: Port) -> bool:
 
 
 def interpolate(nodes: list[Node], every_step: set[int], stepped: dict[int, frozenset[int]]) -> list[str]:
-    """Pass as ramps the connections both ends can pass so, between instances that step every macro
-    step (node indices `every_step`): the slaves' derivative batches are configured and each node's
-    ramps resolved; a ramp from a source in `stepped[target index]` takes the secant. Returns the
-    connections passed as ramps."""
+    """Pass as ramps the connections both ends can pass so, between instances that step every macro step.
+
+    The slaves' derivative batches are configured and each node's ramps resolved.
+
+    Parameters:
+        nodes: the nodes.
+        every_step: the indices of the nodes that step every macro step.
+        stepped: target index -> the indices of sources whose ramps to it take the secant.
+
+    Returns:
+        The connections passed as ramps.
+    """
     by_index = {node.index: node for node in nodes}
     ramps = {
         node.index: [

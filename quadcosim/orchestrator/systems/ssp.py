@@ -73,8 +73,15 @@ class Experiment:
 
 
 def fmu_experiment(checked: CheckedSystem) -> Experiment:
-    """The experiment the FMUs' own DefaultExperiments suggest: the latest stopTime and the
-    smallest stepSize any of them declares; 1 s (fmpy's default) when none declares a stopTime."""
+    """The experiment the FMUs' own DefaultExperiments suggest.
+
+    Parameters:
+        checked: the checked system.
+
+    Returns:
+        The Experiment: the latest stopTime and the smallest stepSize any of them declares [s];
+        a stop of 1 s (fmpy's default) when none declares a stopTime.
+    """
     stops, steps = [], []
     for info in checked.infos.values():
         default = read_model_description(str(info.path), validate=False).defaultExperiment
@@ -100,7 +107,16 @@ def _value_element(parent: ET.Element, ns: str, kind: str, value) -> ET.Element:
 
 
 def parameter_set(name: str, values: dict[str, object], types: dict[str, str]) -> ET.Element:
-    """An ssv:ParameterSet of `values` (variable -> value) with the variables' FMI types."""
+    """An ssv:ParameterSet of `values` with the variables' FMI types.
+
+    Parameters:
+        name: the set's name.
+        values: variable -> value.
+        types: variable -> its FMI type.
+
+    Returns:
+        The ParameterSet element.
+    """
     root = ET.Element(_q(SSV, "ParameterSet"), version="1.0", name=name)
     parameters = ET.SubElement(root, _q(SSV, "Parameters"))
     for variable, value in values.items():
@@ -126,7 +142,15 @@ def write_ssp(
 ) -> Path:
     """Write the checked system as an SSP 1.0 archive; start values inline, or as .ssv files.
 
-    `experiment` gives the DefaultExperiment; what it leaves None comes from `fmu_experiment`.
+    Parameters:
+        checked: the checked system.
+        path: the archive to write.
+        ssv_files: start values as .ssv files instead of inline.
+        experiment: the DefaultExperiment; what it leaves None comes from `fmu_experiment`
+            (default: all from `fmu_experiment`).
+
+    Returns:
+        The archive's path.
     """
     system, infos = checked.system, checked.infos
     experiment = experiment or Experiment(None)
@@ -346,7 +370,14 @@ def _ssd(path: Path) -> tuple[Path, ET.Element, str]:
 
 
 def read_experiment(path: str | Path) -> Experiment | None:
-    """The archive's DefaultExperiment (the step from its OSP annotation), None when it has none."""
+    """The archive's DefaultExperiment (the step from its OSP annotation).
+
+    Parameters:
+        path: the SSP archive.
+
+    Returns:
+        The Experiment, or None when it has none.
+    """
     _, root, where = _ssd(Path(path))
     element = root.find("ssd:DefaultExperiment", NAMESPACES)
     if element is None:
@@ -369,7 +400,14 @@ def read_experiment(path: str | Path) -> Experiment | None:
 
 
 def read_ssp(path: str | Path) -> System:
-    """The system of an SSP 1.0 archive, its FMUs extracted (once) into the cache directory."""
+    """The system of an SSP 1.0 archive, its FMUs extracted (once) into the cache directory.
+
+    Parameters:
+        path: the SSP archive.
+
+    Returns:
+        The System.
+    """
     path = Path(path)
     folder, root, where = _ssd(path)
     ssd_system = root.find("ssd:System", NAMESPACES)

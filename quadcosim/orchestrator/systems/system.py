@@ -36,7 +36,18 @@ class Endpoint:
 
     @classmethod
     def parse(cls, text: str, origin: str = "") -> Endpoint:
-        """Split `instance.variable` at the first dot (variable names may contain dots)."""
+        """Split `instance.variable` at the first dot (variable names may contain dots).
+
+        Parameters:
+            text: `instance.variable`.
+            origin: where it was written, for the message (default: none).
+
+        Returns:
+            The Endpoint.
+
+        Raises:
+            UserError: `text` is not of the form INSTANCE.VARIABLE.
+        """
         instance, dot, variable = str(text).partition(".")
         if not dot or not instance or not variable:
             where = f"{origin}: " if origin else ""
@@ -72,7 +83,15 @@ class System:
     own: frozenset[str] = frozenset()  # instances of the application's own FMUs (`quadcosim:NAME`)
 
     def replace(self, instance: str, fmu: str | Path) -> System:
-        """A copy where `instance` runs another FMU (the connections are re-checked on use)."""
+        """A copy where `instance` runs another FMU (the connections are re-checked on use).
+
+        Parameters:
+            instance: the instance's name.
+            fmu: the other FMU file.
+
+        Returns:
+            The new System.
+        """
         if instance not in self.instances:
             raise UserError(
                 f"replace {instance}=...: no instance {instance!r} (instances: {', '.join(self.instances)})"
@@ -149,10 +168,20 @@ def _unit_conversion(
 def check_values(
     values: dict[str, object], infos: dict[str, FmuInfo], origin: str, tunable: bool = False
 ) -> dict[Endpoint, object]:
-    """Check start values (or, with `tunable`, values set during the run) by name; typed result.
+    """Check start values (or, with `tunable`, values set during the run) by name.
 
-    `values` maps `instance.variable` to a value: a Python number, bool or str of the variable's
-    type, or a string to parse (from the command line). UserError names `origin` and the variable.
+    Parameters:
+        values: `instance.variable` -> a value: a Python number, bool or str of the variable's type,
+            or a string to parse (from the command line).
+        infos: instance name -> its FMU's description.
+        origin: where the values were given, for the message.
+        tunable: check values set during the run, instead of start values.
+
+    Returns:
+        Endpoint -> the value, typed.
+
+    Raises:
+        UserError: naming `origin` and the variable.
     """
     result = {}
     for name, value in values.items():
@@ -172,7 +201,19 @@ def check_values(
 
 
 def lookup(end: Endpoint, infos: dict[str, FmuInfo], origin: str) -> Variable:
-    """The variable `end` names; UserError naming `origin` when there is no such instance or variable."""
+    """The variable `end` names.
+
+    Parameters:
+        end: the Endpoint.
+        infos: instance name -> its FMU's description.
+        origin: where it was written, for the message.
+
+    Returns:
+        The Variable.
+
+    Raises:
+        UserError: naming `origin`, when there is no such instance or variable.
+    """
     if end.instance not in infos:
         raise UserError(f"{origin}: no instance {end.instance!r} (instances: {', '.join(infos)})")
     info = infos[end.instance]
@@ -182,8 +223,19 @@ def lookup(end: Endpoint, infos: dict[str, FmuInfo], origin: str) -> Variable:
 
 
 def coerce(variable: Variable, value, where: str):
-    """`value` as the Python type of the variable (float, int, bool, str; bytes for an FMI 3.0 Binary,
-    given as hexadecimal text); UserError naming `where`."""
+    """`value` as the Python type of the variable.
+
+    Parameters:
+        variable: the Variable.
+        value: the value (for an FMI 3.0 Binary, hexadecimal text).
+        where: where it was given, for the message.
+
+    Returns:
+        The value as a float, int, bool or str; bytes for an FMI 3.0 Binary.
+
+    Raises:
+        UserError: naming `where`.
+    """
     kind = _kind(variable)
     if kind == "Binary":
         try:
@@ -226,7 +278,17 @@ def coerce(variable: Variable, value, where: str):
 
 
 def check_system(system: System) -> CheckedSystem:
-    """Read every FMU and check the wiring and start values; SystemCheckError lists every error."""
+    """Read every FMU and check the wiring and start values.
+
+    Parameters:
+        system: the System.
+
+    Returns:
+        The CheckedSystem.
+
+    Raises:
+        SystemCheckError: listing every error.
+    """
     errors: list[str] = []
     infos: dict[str, FmuInfo] = {}
     for name, path in system.instances.items():
@@ -301,7 +363,15 @@ def check_system(system: System) -> CheckedSystem:
 
 
 def unset_inputs(checked: CheckedSystem, set_by_run: set[Endpoint]) -> list[str]:
-    """One line for each input that no connection drives and the run does not set."""
+    """One line for each input that no connection drives and the run does not set.
+
+    Parameters:
+        checked: the checked system.
+        set_by_run: the inputs the run sets.
+
+    Returns:
+        The lines.
+    """
     lines = []
     for end in checked.unconnected:
         if end not in set_by_run:

@@ -57,7 +57,15 @@ _CONNECTION = {"from", "to", "factor", "offset", "suppress_unit_conversion"}
 
 
 def read_system(path: str | Path, fmus: Fmus | None = None) -> System:
-    """The System of a TOML system file; `fmus` resolves its `quadcosim:NAME` FMUs."""
+    """The System of a TOML system file.
+
+    Parameters:
+        path: the TOML system file.
+        fmus: resolves its `quadcosim:NAME` FMUs (default: none).
+
+    Returns:
+        The System.
+    """
     path = Path(path)
     try:
         table = tomllib.loads(path.read_text(encoding="utf-8"))
@@ -71,7 +79,16 @@ def read_system(path: str | Path, fmus: Fmus | None = None) -> System:
 
 
 def parse_system(table: dict, path: Path, fmus: Fmus | None = None) -> System:
-    """A System from a parsed TOML table (`path` names it in messages and anchors its FMU paths)."""
+    """A System from a parsed TOML table.
+
+    Parameters:
+        table: the parsed TOML table.
+        path: the file it came from: it names it in messages and anchors its FMU paths.
+        fmus: resolves its `quadcosim:NAME` FMUs (default: none).
+
+    Returns:
+        The System.
+    """
     _known(table, _TOP, str(path))
     name = table.get("name", path.stem)
     if not isinstance(name, str) or not name:
@@ -175,12 +192,16 @@ def _connection(entry, k: int, path: Path) -> Connection:
 
 
 def write_system(system: System, path: str | Path, names: Mapping[Path, str] | None = None) -> Path:
-    """Write `system` as a TOML system file (by tomli-w), and return its path.
+    """Write `system` as a TOML system file (by tomli-w).
 
-    - `system`: the System to write;
-    - `path`: the file to write (its folders are made);
-    - `names`: the `quadcosim:NAME` of built-in FMUs by their path; every other FMU is written as
-      its path relative to the file (absolute when it has none).
+    Parameters:
+        system: the System to write.
+        path: the file to write (its folders are made).
+        names: the `quadcosim:NAME` of built-in FMUs by their path; every other FMU is written as
+            its path relative to the file (absolute when it has none) (default: none).
+
+    Returns:
+        The file's path.
     """
     path = Path(path)
     names = {Path(p).resolve(): n for p, n in (names or {}).items()}
