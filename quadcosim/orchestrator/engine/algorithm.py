@@ -67,7 +67,15 @@ class Algorithm:
     def setup(
         self, nodes: list[Node], start: float, stop: float, step: float, multiples: dict[int, int]
     ) -> None:
-        """Bind to the nodes (in stepping order); `multiples` maps node index to its step multiple."""
+        """Bind to the nodes (in stepping order).
+
+        Parameters:
+            nodes: the nodes, in stepping order.
+            start: the start time [s].
+            stop: the stop time [s].
+            step: the macro step [s].
+            multiples: node index -> its step multiple.
+        """
         self.nodes = nodes
         self.start, self.stop, self.step = start, stop, step
         self.multiples = [multiples.get(node.index, 1) for node in nodes]
@@ -87,7 +95,15 @@ class Algorithm:
                 node.slave.get_outputs()
 
     def do_step(self, t: float, limit: float) -> float:
-        """Advance the system from t (never beyond `limit`); returns the new time."""
+        """Advance the system from t, never beyond `limit`.
+
+        Parameters:
+            t: the current time [s].
+            limit: the latest time to reach [s].
+
+        Returns:
+            The new time [s].
+        """
         raise NotImplementedError
 
     def position(self) -> dict:
@@ -95,7 +111,11 @@ class Algorithm:
         return {"steps": self.steps, "rejected_steps": self.rejected_steps}
 
     def seek(self, position: dict) -> None:
-        """Back to a `position` taken before."""
+        """Back to a `position` taken before.
+
+        Parameters:
+            position: what `position` returned.
+        """
         self.__dict__.update(position)
 
     def close(self) -> None:
@@ -108,8 +128,20 @@ def _divides(span: float, step: float) -> bool:
 
 
 def whole_steps(start: float, stop: float, step: float) -> int:
-    """The number of fixed steps of `step` from `start` to `stop` [s]; UserError when it does not
-    divide the span, naming the nearest steps of two significant digits that do."""
+    """The number of fixed steps of `step` from `start` to `stop`.
+
+    Parameters:
+        start: the start time [s].
+        stop: the stop time [s].
+        step: the step [s].
+
+    Returns:
+        The number of steps.
+
+    Raises:
+        UserError: `step` does not divide the span, naming the nearest steps of two significant
+            digits that do.
+    """
     span = stop - start
     if _divides(span, step):
         return round(span / step)
@@ -355,7 +387,20 @@ class Adaptive(Algorithm):
 def make_algorithm(
     master: str, rtol: float = 1e-4, atol: float = 1e-6, coupling: str = "constant"
 ) -> Algorithm:
-    """The algorithm of a master's name and a coupling (the adaptive master's is constant)."""
+    """The algorithm of a master's name and a coupling (the adaptive master's is constant).
+
+    Parameters:
+        master: the master: "gauss-seidel", "jacobi" or "adaptive" (MASTERS).
+        rtol: the adaptive master's relative tolerance.
+        atol: the adaptive master's absolute tolerance.
+        coupling: the coupling: "constant" or "derivatives" (COUPLINGS).
+
+    Returns:
+        The Algorithm.
+
+    Raises:
+        UserError: an unknown master, or a coupling the adaptive master cannot use.
+    """
     if master == "gauss-seidel":
         return FixedStep(jacobi=False, coupling=coupling)
     if master == "jacobi":

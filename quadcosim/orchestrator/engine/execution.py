@@ -83,8 +83,21 @@ class Instances:
     def acquire(
         self, name: str, info: FmuInfo, start: float, stop: float, isolated: bool = False
     ) -> Instance:
-        """A slave instantiated, with its experiment set up (`isolated`: in a process of its own,
-        fmi/isolated.py); RunError when it does not load, or its process dies."""
+        """A slave instantiated, with its experiment set up.
+
+        Parameters:
+            name: the instance's name.
+            info: its FMU's description.
+            start: the experiment's start [s].
+            stop: its stop [s].
+            isolated: in a process of its own (fmi/isolated.py).
+
+        Returns:
+            The Instance.
+
+        Raises:
+            RunError: it does not load, or its process dies.
+        """
         try:
             slave = (IsolatedInstance if isolated else open_instance)(name, info)
         except RunError:
@@ -163,7 +176,11 @@ class Execution:
         return self.outcome
 
     def fail(self, error: RunError) -> None:
-        """Note why the run stopped."""
+        """Note why the run stopped.
+
+        Parameters:
+            error: why.
+        """
         self.outcome.error = str(error)
         self.outcome.interrupted = isinstance(error, Interrupted)
 
@@ -228,9 +245,18 @@ class Execution:
             )
 
     def advance(self, until: float | None) -> float:
-        """Step to the communication point at or just past `until` [s] (None: the stop time),
-        never beyond the stop time; returns the time reached. RunError when an FMU fails,
-        Interrupted on Ctrl-C (the points reached so far are observed)."""
+        """Step to the communication point at or just past `until`, never beyond the stop time.
+
+        Parameters:
+            until: the time to reach [s] (None: the stop time).
+
+        Returns:
+            The time reached [s].
+
+        Raises:
+            RunError: an FMU fails.
+            Interrupted: on Ctrl-C (the points reached so far are observed).
+        """
         algorithm, manager, sigint, outcome = self.algorithm, self.manager, self.sigint, self.outcome
         observers, due, do_step, kernel = tuple(self.observers), manager.due, algorithm.do_step, self.kernel
         stop = math.inf if self.stop is None else self.stop

@@ -186,7 +186,16 @@ class Kernel:
 
     @classmethod
     def bind(cls, algorithm, observers, sigint) -> Kernel | None:
-        """The kernel for this execution, or None: no kernel, or a plan it cannot run."""
+        """The kernel for this execution.
+
+        Parameters:
+            algorithm: the execution's algorithm (a FixedStep's plan runs).
+            observers: its observers (at most one Recorder).
+            sigint: its Ctrl-C handler.
+
+        Returns:
+            The Kernel, or None: no kernel, or a plan it cannot run.
+        """
         plan = getattr(algorithm, "plan", None)
         if plan is None:
             return None
@@ -239,9 +248,23 @@ class Kernel:
         self._failure: tuple | None = None  # a failed call after steps that were returned first
 
     def advance(self, t: float, end: float, event_at: float, stop_at: float) -> float | None:
-        """Steps from t [s] while t < end, up to the first point at or past `event_at` or `stop_at`
-        (or a full recorder block, Ctrl-C, 20 ms); the point reached, None when Ctrl-C came before
-        any step. A failed call raises what the instance raises for it (InstanceError, Terminated)."""
+        """Steps from t while t < end, up to the first point at or past `event_at` or `stop_at`.
+
+        It stops early too at a full recorder block, Ctrl-C, or after 20 ms.
+
+        Parameters:
+            t: the current time [s].
+            end: the end of the run [s].
+            event_at: the time of the next event [s].
+            stop_at: the time to stop at [s].
+
+        Returns:
+            The point reached [s]; None when Ctrl-C came before any step.
+
+        Raises:
+            InstanceError: a failed call, as the instance raises for it.
+            Terminated: likewise.
+        """
         if self._failure is not None:
             slave, function, status = self._failure
             self._failure = None

@@ -43,7 +43,14 @@ _CTYPE_KINDS = {
 
 
 def read_layout(dll) -> str:
-    """The text of `dll.qc_layout` (a loaded kernel.c)."""
+    """The text of `dll.qc_layout`.
+
+    Parameters:
+        dll: a loaded kernel.c.
+
+    Returns:
+        The layout's text.
+    """
     layout = dll.qc_layout
     layout.argtypes, layout.restype = [ctypes.c_char_p, ctypes.c_size_t], ctypes.c_size_t
     text = ctypes.create_string_buffer(layout(None, 0) + 1)
@@ -52,10 +59,18 @@ def read_layout(dll) -> str:
 
 
 def check_layout(layout: str, mirrors: dict[str, type[ctypes.Structure]]) -> None:
-    """LayoutMismatch, in one line, at the first difference between kernel.c's `layout` (the text of
-    qc_layout) and `mirrors` (kernel.c's struct name -> its ctypes Structure): a field on one side
-    only, or at another offset, of another size or kind; then a struct of another size, or on one
-    side only."""
+    """Refuse the first difference between kernel.c's `layout` and `mirrors`.
+
+    The differences: a field on one side only, or at another offset, of another size or kind; then a
+    struct of another size, or on one side only.
+
+    Parameters:
+        layout: the text of kernel.c's qc_layout.
+        mirrors: kernel.c's struct name -> its ctypes Structure.
+
+    Raises:
+        LayoutMismatch: in one line, at the first difference.
+    """
     sizes: dict[str, int] = {}
     fields: dict[str, dict[str, Place]] = {}
     for line in layout.splitlines():

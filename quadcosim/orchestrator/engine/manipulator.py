@@ -38,7 +38,11 @@ class ScenarioManager:
         return t >= self.next_time - self.slack
 
     def apply(self, t: float) -> None:
-        """Apply every event due at t."""
+        """Apply every event due at t.
+
+        Parameters:
+            t: the communication point [s].
+        """
         while self.applied < len(self.events) and t >= self.events[self.applied].time - self.slack:
             event = self.events[self.applied]
             self.slaves[event.target.instance].set_value(event.target.variable, event.value)

@@ -151,8 +151,15 @@ class Recorder(Observer):
         return self._row
 
     def written(self, row: int, slot_written: bool) -> None:
-        """The compiled loop kept the rows before `row` and, when `slot_written`, wrote row `row`
-        for the last point it reached, which `observe` then keeps without copying again."""
+        """Note what the compiled loop recorded.
+
+        It kept the rows before `row` and, when `slot_written`, wrote row `row` for the last point it
+        reached, which `observe` then keeps without copying again.
+
+        Parameters:
+            row: the first row it did not keep.
+            slot_written: whether it wrote row `row`.
+        """
         self._row = row
         self._written = slot_written
 
@@ -167,8 +174,13 @@ class Recorder(Observer):
         return len(self._blocks) * self.chunk_rows + self._row
 
     def truncate(self, rows: int) -> None:
-        """Forget every row after the first `rows` (a restored state: they are to be recomputed);
-        with an interval, the next output point is the first after the last row kept."""
+        """Forget every row after the first `rows` (a restored state: they are to be recomputed).
+
+        With an interval, the next output point is the first after the last row kept.
+
+        Parameters:
+            rows: how many rows to keep.
+        """
         full, rest = divmod(rows, self.chunk_rows)
         if full < len(self._blocks):
             self._block[:] = self._blocks[full]
@@ -181,7 +193,11 @@ class Recorder(Observer):
             self._k = 0 if last is None else math.floor((last - self._start) / self.interval + 1e-9) + 1
 
     def observe_again(self, t: float) -> None:
-        """Observe the last point seen, `t` [s], again: its values changed (an input set)."""
+        """Observe the last point seen again: its values changed (an input set).
+
+        Parameters:
+            t: the last point seen [s].
+        """
         if self._pending is None and self.rows:  # it was kept: its row is written anew
             self.truncate(self.rows - 1)
         self.observe(t)

@@ -34,7 +34,11 @@ class Snapshot:
             ctypes.memmove(saved, live, ctypes.sizeof(live))
 
     def restore(self, t: float) -> None:
-        """Every slave back to its saved state, which was taken at communication point t [s]."""
+        """Every slave back to its saved state.
+
+        Parameters:
+            t: the communication point the state was taken at [s].
+        """
         for k, node in enumerate(self.nodes):
             node.slave.set_state(self.states[k], t)
         for live, saved in zip(self.live, self.saved):
