@@ -50,7 +50,15 @@ class RunOptions:
 
 
 def read_any_system(path: str | Path, library: Library = NONE) -> System:
-    """The System of a TOML system file (`.toml`) or of an SSP 1.0 archive."""
+    """The System of a TOML system file (`.toml`) or of an SSP 1.0 archive.
+
+    Parameters:
+        path: the file.
+        library: resolves a system file's `quadcosim:NAME` FMUs (default: none).
+
+    Returns:
+        The System.
+    """
     path = Path(path)
     if path.suffix.lower() == ".toml":
         return read_system(path, library.fmus)
@@ -60,8 +68,18 @@ def read_any_system(path: str | Path, library: Library = NONE) -> System:
 def load_system(
     options: RunOptions, library: Library = NONE, scenario: Scenario | None = None
 ) -> CheckedSystem:
-    """The system of the options, else the scenario's, else the library's default; with the
-    replacements, checked."""
+    """The system of the options, else the scenario's, else the library's default, checked.
+
+    The replacements of the options are applied.
+
+    Parameters:
+        options: the run's options (its system and replacements).
+        library: the application's default system and FMUs (default: none).
+        scenario: the scenario, whose system comes second (default: none).
+
+    Returns:
+        The CheckedSystem.
+    """
     if options.system:
         system = read_any_system(options.system, library)
     elif scenario is not None and scenario.system is not None:
@@ -182,9 +200,22 @@ def _start_values(
 def prepare(
     scenario: Scenario, options: RunOptions, checked: CheckedSystem | None = None, library: Library = NONE
 ) -> Prepared:
-    """Check the scenario and options against the system (`checked`, else the options', the
-    scenario's or the library's); UserError on the first mistake. Each warning is issued as a
-    QuadcosimWarning and kept in the Prepared's `warnings`."""
+    """Check the scenario and options against the system.
+
+    Each warning is issued as a QuadcosimWarning and kept in the Prepared's `warnings`.
+
+    Parameters:
+        scenario: the Scenario.
+        options: the run's options.
+        checked: the system (default: the options', the scenario's or the library's).
+        library: the application's default system, presets and FMUs (default: none).
+
+    Returns:
+        The Prepared run.
+
+    Raises:
+        UserError: the first mistake.
+    """
     checked = checked or load_system(options, library, scenario)
     infos = checked.infos
     origin = str(scenario.path)
@@ -285,7 +316,15 @@ def _coupling(asked: str, master: str) -> str:
 
 
 def settings(p: Prepared, order: list[str]) -> dict:
-    """The JSON's `settings` of a prepared run whose instances step in `order`."""
+    """The JSON's `settings` of a prepared run.
+
+    Parameters:
+        p: the Prepared run.
+        order: the order its instances step in.
+
+    Returns:
+        The settings, by name.
+    """
     s, o = p.scenario, p.options
     infos = p.checked.infos
     settings = {

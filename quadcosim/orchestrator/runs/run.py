@@ -23,9 +23,15 @@ from .simulation import Simulation
 def execute(p: Prepared, instances: Instances | None = None) -> Result:
     """Run a prepared scenario; never raises for a failing FMU (the Result is then incomplete).
 
-    `instances` hands out the slaves (default: new ones for this run, freed at its end). With
-    `estimate_error`, a complete run is followed by one at half the step (richardson.py), and
+    With `estimate_error`, a complete run is followed by one at half the step (richardson.py), and
     progress is reported over both, by their cost (a third, then two thirds).
+
+    Parameters:
+        p: the Prepared run.
+        instances: hands out the slaves (default: new ones for this run, freed at its end).
+
+    Returns:
+        The Result.
     """
     if not p.options.estimate_error:
         return _execute(p, instances)
@@ -73,5 +79,18 @@ def _execute(p: Prepared, instances: Instances | None = None) -> Result:
 def run_scenario(
     scenario: Scenario, options: RunOptions, checked: CheckedSystem | None = None, library: Library = NONE
 ) -> Result:
-    """prepare + execute."""
+    """prepare + execute.
+
+    Parameters:
+        scenario: the Scenario.
+        options: the run's options.
+        checked: the system (default: the options', the scenario's or the library's).
+        library: the application's default system, presets and FMUs (default: none).
+
+    Returns:
+        The Result.
+
+    Raises:
+        UserError: the first mistake, from `prepare`.
+    """
     return execute(prepare(scenario, options, checked, library))

@@ -84,8 +84,20 @@ class Scenario:
 
 
 def load_scenario(name_or_path: str | Path, library: Library = NONE) -> Scenario:
-    """A built-in scenario of `library` by name, or a scenario file by path; UserError naming
-    file and line. The file may use the library's presets."""
+    """A built-in scenario of `library` by name, or a scenario file by path.
+
+    The file may use the library's presets.
+
+    Parameters:
+        name_or_path: a built-in scenario's name, or a scenario file's path.
+        library: the application's built-in scenarios and presets (default: none).
+
+    Returns:
+        The Scenario.
+
+    Raises:
+        UserError: naming file and line.
+    """
     text = str(name_or_path)
     path = Path(text)
     if not (text.endswith(".toml") or path.is_file()):
@@ -143,7 +155,20 @@ def _values(table, where: str) -> dict[str, object]:
 
 
 def parse_scenario(table: dict, path: Path, source: str = "", library: Library = NONE) -> Scenario:
-    """A Scenario from a parsed TOML table; the FMU-level checks of names and types come later."""
+    """A Scenario from a parsed TOML table; the FMU-level checks of names and types come later.
+
+    Parameters:
+        table: the parsed TOML table.
+        path: the file it came from, for messages.
+        source: the file's text, to name lines in messages (default: none).
+        library: the application's presets (default: none).
+
+    Returns:
+        The Scenario.
+
+    Raises:
+        UserError: a mistake in the table, naming file and line.
+    """
     keys = TOP_KEYS | set(library.presets)
     for key in table:
         if key not in keys:

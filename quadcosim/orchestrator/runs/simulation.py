@@ -48,8 +48,16 @@ class State:
 def checked_system(
     system: CheckedSystem | System | str | Path, replace: dict | None = None, library: Library = NONE
 ) -> CheckedSystem:
-    """A checked system from a checked one, a System, or the path of a TOML system file or an SSP
-    archive (`library` resolves a system file's `quadcosim:NAME` FMUs); with replacements."""
+    """A checked system, with replacements.
+
+    Parameters:
+        system: a checked one, a System, or the path of a TOML system file or an SSP archive.
+        replace: instance -> another FMU file for it (default: none).
+        library: resolves a system file's `quadcosim:NAME` FMUs (default: none).
+
+    Returns:
+        The CheckedSystem.
+    """
     if isinstance(system, CheckedSystem) and not replace:
         return system
     if isinstance(system, CheckedSystem):

@@ -18,7 +18,14 @@ from .scenario import Scenario
 
 
 def fmu_run(path: str | Path) -> tuple[System, Scenario]:
-    """The one-instance system of the FMU at `path`, and the scenario of its DefaultExperiment."""
+    """The one-instance system of the FMU at `path`, and the scenario of its DefaultExperiment.
+
+    Parameters:
+        path: the FMU file.
+
+    Returns:
+        (the System, the Scenario).
+    """
     path = Path(path)
     info = read_fmu(path)
     instance = re.sub(r"\W", "_", info.model_name) or "model"
