@@ -20,20 +20,45 @@ Runs = Iterable[tuple[int, dict[str, object]]]
 
 
 def lost(index: int, values: dict[str, object], error: BaseException | str) -> dict:
-    """The row of a run that did not come back from its worker: why, in one line."""
+    """The row of a run that did not come back from its worker: why, in one line.
+
+    Parameters:
+        index: the run's index in the sweep.
+        values: its parameter values, `instance.variable` -> value.
+        error: why it did not come back.
+
+    Returns:
+        The row.
+    """
     message = error if isinstance(error, str) else " ".join(str(error).split()) or type(error).__name__
     return {"run": index, **values, "complete": False, "passed": False, "error": f"worker lost: {message}"}
 
 
 def died(error) -> str:
-    """Why Dask gave up on a run (distributed.KilledWorker), in a line of the table."""
+    """Why Dask gave up on a run (distributed.KilledWorker), in a line of the table.
+
+    Parameters:
+        error: Dask's error.
+
+    Returns:
+        The line.
+    """
     worker = getattr(error.last_worker, "address", error.last_worker)
     deaths = error.allowed_failures + 1
     return f"{worker} died while running it (Dask gives up on a run after {deaths} such deaths)"
 
 
 def local(job: Job, runs: Runs, workers: int) -> Iterator[dict]:
-    """On `workers` processes of this machine; each sets the sweep up once (its initializer)."""
+    """Run on `workers` processes of this machine; each sets the sweep up once (its initializer).
+
+    Parameters:
+        job: what every run of the sweep shares.
+        runs: (index, parameter values) of each run.
+        workers: the number of processes.
+
+    Returns:
+        The runs' rows, as they come back.
+    """
     context = multiprocessing.get_context("spawn")  # a fresh interpreter: no inherited FMU state
     pool = ProcessPoolExecutor(workers, mp_context=context, initializer=worker.start_process, initargs=(job,))
     with pool:
@@ -50,8 +75,17 @@ def local(job: Job, runs: Runs, workers: int) -> Iterator[dict]:
 
 
 def dask(job: Job, runs: Runs, address: str) -> Iterator[dict]:
-    """On the Dask cluster whose scheduler listens at `address` (tcp://HOST:PORT, or tls://HOST:PORT
-    with the certificates of Dask's configuration: quadcosim/sweep/tls.py)."""
+    """Run on the Dask cluster whose scheduler listens at `address`.
+
+    Parameters:
+        job: what every run of the sweep shares.
+        runs: (index, parameter values) of each run.
+        address: tcp://HOST:PORT, or tls://HOST:PORT with the certificates of Dask's configuration
+            (quadcosim/sweep/tls.py).
+
+    Returns:
+        The runs' rows, as they come back.
+    """
     try:
         from distributed import Client, KilledWorker, as_completed
     except ImportError:

@@ -47,8 +47,19 @@ def draw(
     title: str,
     units: dict[str, str | None] | None = None,
 ) -> Path | None:
-    """Write the figure that suits the design to `path`; None when no figure suits it. `units`
-    (variable -> unit) labels the axes."""
+    """Write the figure that suits the design to `path`.
+
+    Parameters:
+        rows: the table's rows.
+        parameters: the swept parameters.
+        metric: the column drawn.
+        path: the PNG file.
+        title: the figure's title.
+        units: variable -> unit, to label the axes (default: none).
+
+    Returns:
+        `path`; None when no figure suits the design.
+    """
     units = units or {}
     if len(parameters) == 2 and not any(p.random for p in parameters):
         heat_map(rows, parameters[0].name, parameters[1].name, metric, path, title, units)
@@ -68,7 +79,17 @@ def _axis(values) -> list:
 
 
 def heat_map(rows: list[dict], x: str, y: str, metric: str, path: Path, title: str, units=None) -> None:
-    """`metric` over x (columns) and y (rows), one cell per run."""
+    """`metric` over x (columns) and y (rows), one cell per run.
+
+    Parameters:
+        rows: the table's rows.
+        x: the parameter of the columns.
+        y: the parameter of the rows.
+        metric: the column drawn.
+        path: the PNG file.
+        title: the figure's title.
+        units: variable -> unit, to label the axes (default: none).
+    """
     xs, ys = _axis(r[x] for r in rows), _axis(r[y] for r in rows)
     z = np.full((len(ys), len(xs)), np.nan)
     labels = {}
@@ -99,7 +120,16 @@ def heat_map(rows: list[dict], x: str, y: str, metric: str, path: Path, title: s
 
 
 def line_plot(rows: list[dict], x: str, metric: str, path: Path, title: str, units=None) -> None:
-    """`metric` against x, runs sorted by x; failed runs as red crosses on the bottom edge."""
+    """`metric` against x, runs sorted by x; failed runs as red crosses on the bottom edge.
+
+    Parameters:
+        rows: the table's rows.
+        x: the parameter.
+        metric: the column drawn.
+        path: the PNG file.
+        title: the figure's title.
+        units: variable -> unit, to label the axes (default: none).
+    """
     ordered = sorted(rows, key=lambda r: r[x])
     good = [(r[x], _value(r, metric)) for r in ordered if math.isfinite(_value(r, metric))]
     bad = [r[x] for r in ordered if not math.isfinite(_value(r, metric))]

@@ -38,13 +38,31 @@ class Parameter:
         return self.kind in RANDOM
 
     def draw(self, rng: np.random.Generator, n: int) -> list[float]:
-        """n random values."""
+        """n random values.
+
+        Parameters:
+            rng: the random generator.
+            n: how many.
+
+        Returns:
+            The values.
+        """
         draws = rng.uniform(self.a, self.b, n) if self.kind == "uniform" else rng.normal(self.a, self.b, n)
         return [float(x) for x in draws]
 
 
 def parse_param(text: str) -> Parameter:
-    """A Parameter from `INSTANCE.VAR=SPEC`; UserError naming the option and what is wrong."""
+    """A Parameter from `INSTANCE.VAR=SPEC`.
+
+    Parameters:
+        text: `INSTANCE.VAR=SPEC`.
+
+    Returns:
+        The Parameter.
+
+    Raises:
+        UserError: naming the option and what is wrong.
+    """
     name, eq, spec = text.partition("=")
     name, spec = name.strip(), spec.strip()
     where = named("param", text)
@@ -81,7 +99,16 @@ def parse_param(text: str) -> Parameter:
 
 
 def plan(parameters: list[Parameter], samples: int | None = None, seed: int = 0) -> list[dict[str, object]]:
-    """The runs, in order: each a dict `instance.variable -> value` (lists still as text)."""
+    """The runs, in order.
+
+    Parameters:
+        parameters: the swept parameters.
+        samples: the number of draws of the random parameters (default: none).
+        seed: the seed of numpy's default generator.
+
+    Returns:
+        The runs, each a dict `instance.variable -> value` (lists still as text).
+    """
     names = [p.name for p in parameters]
     for name in names:
         if names.count(name) > 1:

@@ -91,7 +91,19 @@ def _variable(name: str, checked: CheckedSystem, origin: str) -> Variable | None
 
 
 def layout_of(scenario: Scenario, sweep: SweepOptions, checked: CheckedSystem) -> Layout:
-    """The table's columns; UserError for a settling variable that is not recorded."""
+    """The table's columns.
+
+    Parameters:
+        scenario: the Scenario.
+        sweep: the sweep's options.
+        checked: the checked system.
+
+    Returns:
+        The Layout.
+
+    Raises:
+        UserError: a settling variable that is not recorded.
+    """
     kinds = {p.name: KIND_OF_TYPE[_variable(p.name, checked, "param").type] for p in sweep.parameters}
     for name in sweep.settling:
         v = _variable(name, checked, "settling")
@@ -102,7 +114,15 @@ def layout_of(scenario: Scenario, sweep: SweepOptions, checked: CheckedSystem) -
 
 
 def metric_of(layout: Layout, metric: str | None) -> str:
-    """The figure's column: `metric`, or the first settling time, check value or the wall time."""
+    """The figure's column: `metric`, or the first settling time, check value or the wall time.
+
+    Parameters:
+        layout: the table's columns.
+        metric: the column asked for (None: the first of the others).
+
+    Returns:
+        The column's name.
+    """
     kinds = layout.kinds()
     numeric = [c for c, k in kinds.items() if k == "float" and c not in layout.parameters]
     if metric is None:
@@ -138,7 +158,17 @@ class Bar:
 def run_sweep(
     scenario: Scenario, options: RunOptions, sweep: SweepOptions, library: Library = NONE
 ) -> Summary:
-    """Run the sweep; the table is OUT/NAME-sweep.csv (and .parquet), the figure OUT/NAME-sweep.png."""
+    """Run the sweep; the table is OUT/NAME-sweep.csv (and .parquet), the figure OUT/NAME-sweep.png.
+
+    Parameters:
+        scenario: the Scenario.
+        options: the options of every run.
+        sweep: the sweep's options.
+        library: the application's default system, presets and FMUs (default: none).
+
+    Returns:
+        The Summary.
+    """
     options = _absolute(options)
     if options.record:  # the settling times need their variables
         options = dataclasses.replace(options, record=(*options.record, *sweep.settling))

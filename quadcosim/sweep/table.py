@@ -57,16 +57,38 @@ class Layout:
         return list(self.kinds())
 
     def fill(self, row: dict) -> dict:
-        """The row with every column, in order (None where it has no value)."""
+        """The row with every column, in order (None where it has no value).
+
+        Parameters:
+            row: the row.
+
+        Returns:
+            The full row.
+        """
         return {name: row.get(name) for name in self.kinds()}
 
     def key(self, values: dict[str, object]) -> tuple[str, ...]:
-        """The identity of a run: its parameter values as written in the table."""
+        """The identity of a run: its parameter values as written in the table.
+
+        Parameters:
+            values: its parameter values, `instance.variable` -> value.
+
+        Returns:
+            Their texts.
+        """
         return tuple(format_value(values[name]) for name in self.parameters)
 
 
 def settling_column(variable: str, band: float = 0.02) -> str:
-    """`settling.VARIABLE`, and `.band_B` for a band B other than 0.02."""
+    """`settling.VARIABLE`, and `.band_B` for a band B other than 0.02.
+
+    Parameters:
+        variable: `instance.variable`.
+        band: the settling band, a fraction of the change.
+
+    Returns:
+        The column's name.
+    """
     return f"settling.{variable}" + ("" if band == 0.02 else f".band_{band:g}")
 
 
@@ -75,8 +97,17 @@ def verdict_column(label: str) -> str:
 
 
 def check_labels(checks) -> tuple[str, ...]:
-    """Column names of a scenario's checks: `KIND.VARIABLE`, then `.from_As` and `.to_Bs` for a
-    window, `.band_B` for a settling band other than 2 %; a repeated name gets `.2`, `.3`, ..."""
+    """Column names of a scenario's checks.
+
+    Each is `KIND.VARIABLE`, then `.from_As` and `.to_Bs` for a window, `.band_B` for a settling band
+    other than 2 %; a repeated name gets `.2`, `.3`, ...
+
+    Parameters:
+        checks: the scenario's checks.
+
+    Returns:
+        The names.
+    """
     names: list[str] = []
     labels: list[str] = []
     for check in checks:
@@ -92,7 +123,14 @@ def check_labels(checks) -> tuple[str, ...]:
 
 
 def format_value(value) -> str:
-    """The text of a value in the CSV (empty for None; floats round-trip exactly)."""
+    """The text of a value in the CSV (empty for None; floats round-trip exactly).
+
+    Parameters:
+        value: the value.
+
+    Returns:
+        Its text.
+    """
     if value is None:
         return ""
     if isinstance(value, float):
@@ -136,7 +174,11 @@ class Table:
             ]
 
     def append(self, row: dict) -> None:
-        """Write one row now (the header first when the file is new)."""
+        """Write one row now (the header first when the file is new).
+
+        Parameters:
+            row: the row.
+        """
         if self._file is None:
             fresh = not self.path.is_file() or self.path.stat().st_size == 0
             self.path.parent.mkdir(parents=True, exist_ok=True)
@@ -153,7 +195,14 @@ class Table:
             self._file = self._writer = None
 
     def write(self, rows: list[dict]) -> list[Path]:
-        """Replace the table by `rows` in this order, as CSV and as Parquet; returns both paths."""
+        """Replace the table by `rows` in this order, as CSV and as Parquet.
+
+        Parameters:
+            rows: the rows.
+
+        Returns:
+            Both paths.
+        """
         self.close()
         self.path.parent.mkdir(parents=True, exist_ok=True)
         staging = self.path.with_name(f".{self.path.name}.tmp")
@@ -166,8 +215,16 @@ class Table:
 
 
 def write_parquet(path: Path, rows: list[dict], kinds: dict[str, str]) -> Path:
-    """The rows as a typed Parquet file at `path` (`kinds`: column -> float, int, bool or str);
-    returns `path`."""
+    """The rows as a typed Parquet file at `path`.
+
+    Parameters:
+        path: the Parquet file.
+        rows: the rows.
+        kinds: column -> float, int, bool or str.
+
+    Returns:
+        `path`.
+    """
     import pyarrow as pa
     import pyarrow.parquet as pq
 

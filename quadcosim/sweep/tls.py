@@ -21,8 +21,17 @@ OPTIONS = {
 
 
 def client_config(given: dict[str, str | None]) -> dict[str, str]:
-    """Dask configuration entries of the options `given` (option -> file or None); UserError for
-    a file that does not exist."""
+    """Dask configuration entries of the options `given`.
+
+    Parameters:
+        given: option -> file, or None.
+
+    Returns:
+        Dask configuration key -> file.
+
+    Raises:
+        UserError: a file that does not exist.
+    """
     config = {}
     for option, path in given.items():
         if path is not None:
@@ -34,7 +43,14 @@ def client_config(given: dict[str, str | None]) -> dict[str, str]:
 
 
 def configured(config: dict[str, str]):
-    """A context in which Dask's configuration has `config` (nothing to do when it is empty)."""
+    """A context in which Dask's configuration has `config` (nothing to do when it is empty).
+
+    Parameters:
+        config: Dask configuration key -> value.
+
+    Returns:
+        The context manager.
+    """
     if not config:
         return contextlib.nullcontext()
     import dask
@@ -43,8 +59,17 @@ def configured(config: dict[str, str]):
 
 
 def security(address: str):
-    """distributed.Security for a client of the scheduler at `address`: Dask's configuration for
-    tls://, None (Dask's default) for other protocols; UserError when tls:// lacks certificates."""
+    """distributed.Security for a client of the scheduler at `address`.
+
+    Parameters:
+        address: the scheduler's address.
+
+    Returns:
+        Dask's configuration for tls://; None (Dask's default) for other protocols.
+
+    Raises:
+        UserError: tls:// lacks certificates.
+    """
     if not address.startswith("tls://"):
         return None
     from distributed.security import Security

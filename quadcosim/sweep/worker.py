@@ -97,17 +97,30 @@ def _on_interrupt(signum, frame):
 
 
 def start_process(job: Job) -> None:
-    """The initializer of a local worker process: Ctrl-C stops the run, and `run` then raises
-    KeyboardInterrupt instead of a failed row (the FMU may have turned it into an error), so
-    that an interrupted run is left out of the table and the resume runs it. The runs'
-    QuadcosimWarnings are not shown: the sweep showed them once when it checked its options."""
+    """The initializer of a local worker process.
+
+    Ctrl-C stops the run, and `run` then raises KeyboardInterrupt instead of a failed row (the FMU
+    may have turned it into an error), so that an interrupted run is left out of the table and the
+    resume runs it. The runs' QuadcosimWarnings are not shown: the sweep showed them once when it
+    checked its options.
+
+    Parameters:
+        job: what every run of the sweep shares.
+    """
     signal.signal(signal.SIGINT, _on_interrupt)
     warnings.simplefilter("ignore", QuadcosimWarning)
     start(job)
 
 
 def start(job: Job) -> State:
-    """The worker's state for `job`, set up on first use (the process pool's initializer)."""
+    """The worker's state for `job`, set up on first use (the process pool's initializer).
+
+    Parameters:
+        job: what every run of the sweep shares.
+
+    Returns:
+        The State.
+    """
     state = getattr(_local, "state", None)
     if state is not None and state.token == job.token:
         return state
@@ -118,7 +131,16 @@ def start(job: Job) -> State:
 
 
 def run(job: Job, index: int, values: dict[str, object]) -> dict:
-    """Run `index` of the sweep with the parameter `values`: its row of the table."""
+    """Run `index` of the sweep with the parameter `values`.
+
+    Parameters:
+        job: what every run of the sweep shares.
+        index: the run's index in the sweep.
+        values: its parameter values, `instance.variable` -> value.
+
+    Returns:
+        Its row of the table.
+    """
     began = perf_counter()
     row: dict = {"run": index, **values, "complete": False, "passed": False}
     try:
@@ -137,7 +159,16 @@ def run(job: Job, index: int, values: dict[str, object]) -> dict:
 
 
 def measure(result: Result, layout: Layout, band: float) -> dict:
-    """The table's columns of a finished (or failed) run."""
+    """The table's columns of a finished (or failed) run.
+
+    Parameters:
+        result: the run's Result.
+        layout: the table's columns.
+        band: the settling band, a fraction of the change.
+
+    Returns:
+        The row's values, by column.
+    """
     outcome = result.outcome
     row = {
         "complete": outcome.complete,
