@@ -30,13 +30,28 @@ class ClosedLoop:
         self.references = tuple(references)
 
     def voltages(self, y):
-        """Clamped motor voltages [V] and the commanded phase at state y."""
+        """Clamped motor voltages and the commanded phase at state y.
+
+        Parameters:
+            y: the state (17 floats, see the module docstring).
+
+        Returns:
+            (V1..V4 [V], the phase 1..8).
+        """
         phi, theta, psi = euler_angles(y)
         out = self.controller.outputs(phi, theta, psi, *euler_rates(y), *self.references)
         return out[:4], out[8]
 
     def derivatives(self, t, y):
-        """dy/dt at time t [s] (t unused: the loop is autonomous between events)."""
+        """dy/dt at time t.
+
+        Parameters:
+            t: the time [s] (unused: the loop is autonomous between events).
+            y: the state (17 floats, see the module docstring).
+
+        Returns:
+            dy/dt, 17 floats.
+        """
         V, phase = self.voltages(y)
         w = y[13:17]
         _, K, a = self.propulsion.select(w, phase, None)

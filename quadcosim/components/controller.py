@@ -23,7 +23,17 @@ ANGLE_UNITS = {"deg": 180.0 / math.pi, "rad": 1.0}
 
 
 def mix(U1: float, U2: float, U3: float, U4: float) -> tuple[float, float, float, float]:
-    """Motor voltages V1..V4 [V] of the virtual inputs (inverse of `unmix`), before clamping."""
+    """Motor voltages of the virtual inputs (inverse of `unmix`), before clamping.
+
+    Parameters:
+        U1: the first virtual input [V].
+        U2: the second [V].
+        U3: the third [V].
+        U4: the fourth [V].
+
+    Returns:
+        (V1, V2, V3, V4) [V].
+    """
     return (
         (U4 + 2.0 * U1 + U3) / 4.0,
         (U4 - 2.0 * U2 - U3) / 4.0,
@@ -33,7 +43,17 @@ def mix(U1: float, U2: float, U3: float, U4: float) -> tuple[float, float, float
 
 
 def unmix(V1: float, V2: float, V3: float, V4: float) -> tuple[float, float, float, float]:
-    """Virtual inputs U1..U4 [V] of the motor voltages."""
+    """Virtual inputs of the motor voltages.
+
+    Parameters:
+        V1: the voltage of motor 1 [V].
+        V2: of motor 2 [V].
+        V3: of motor 3 [V].
+        V4: of motor 4 [V].
+
+    Returns:
+        (U1, U2, U3, U4) [V].
+    """
     return (V1 - V3, V4 - V2, V1 - V2 + V3 - V4, V1 + V2 + V3 + V4)
 
 
@@ -58,7 +78,15 @@ class Controller:
 
     @classmethod
     def from_parameters(cls, params: Parameters, **changes) -> Controller:
-        """The paper's controller: Table 7 gains, U4_trim = 4 x the hover voltage."""
+        """The paper's controller: Table 7 gains, U4_trim = 4 x the hover voltage.
+
+        Parameters:
+            params: the Parameters.
+            **changes: fields of the Controller to set otherwise.
+
+        Returns:
+            The Controller.
+        """
         values = dict(
             Kp1=params.Kp1,
             Kd1=params.Kd1,
@@ -75,7 +103,22 @@ class Controller:
     def virtual_inputs(
         self, phi, theta, psi, phi_dot, theta_dot, psi_dot, phi_ref=0.0, theta_ref=0.0, psi_ref=0.0
     ) -> tuple[float, float, float, float]:
-        """U1..U4 [V] from measured angles [rad] and Euler rates [rad/s] and the references [rad]."""
+        """U1..U4 from measured angles and Euler rates and the references.
+
+        Parameters:
+            phi: the roll angle [rad].
+            theta: the pitch angle [rad].
+            psi: the yaw angle [rad].
+            phi_dot: the roll rate [rad/s].
+            theta_dot: the pitch rate [rad/s].
+            psi_dot: the yaw rate [rad/s].
+            phi_ref: the roll reference [rad].
+            theta_ref: the pitch reference [rad].
+            psi_ref: the yaw reference [rad].
+
+        Returns:
+            (U1, U2, U3, U4) [V].
+        """
         k = ANGLE_UNITS[self.angle_unit]
         U1 = k * (self.Kp1 * (phi_ref - phi) - self.Kd1 * phi_dot) + self.U1_ff
         U2 = k * (self.Kp2 * (theta_ref - theta) - self.Kd2 * theta_dot) + self.U2_ff
@@ -83,7 +126,16 @@ class Controller:
         return U1, U2, U3, self.U4_trim + self.U4_ff
 
     def phase(self, phi_ref=0.0, theta_ref=0.0, psi_ref=0.0) -> int:
-        """The commanded movement phase: `phase_cmd`, or derived from references and offsets."""
+        """The commanded movement phase: `phase_cmd`, or derived from references and offsets.
+
+        Parameters:
+            phi_ref: the roll reference [rad].
+            theta_ref: the pitch reference [rad].
+            psi_ref: the yaw reference [rad].
+
+        Returns:
+            The phase 1..8.
+        """
         if self.phase_cmd:
             return self.phase_cmd
         if theta_ref != 0.0:
@@ -103,7 +155,22 @@ class Controller:
         return ph.HOVER
 
     def outputs(self, phi, theta, psi, phi_dot, theta_dot, psi_dot, phi_ref=0.0, theta_ref=0.0, psi_ref=0.0):
-        """(V1, V2, V3, V4, U1, U2, U3, U4, phase): clamped voltages [V], virtual inputs [V], phase."""
+        """The controller's outputs: clamped voltages, virtual inputs and phase.
+
+        Parameters:
+            phi: the roll angle [rad].
+            theta: the pitch angle [rad].
+            psi: the yaw angle [rad].
+            phi_dot: the roll rate [rad/s].
+            theta_dot: the pitch rate [rad/s].
+            psi_dot: the yaw rate [rad/s].
+            phi_ref: the roll reference [rad].
+            theta_ref: the pitch reference [rad].
+            psi_ref: the yaw reference [rad].
+
+        Returns:
+            (V1, V2, V3, V4, U1, U2, U3, U4, phase): clamped voltages [V], virtual inputs [V], phase.
+        """
         U = self.virtual_inputs(phi, theta, psi, phi_dot, theta_dot, psi_dot, phi_ref, theta_ref, psi_ref)
         V = mix(*U)
         V_max = self.V_max
@@ -120,12 +187,18 @@ class Controller:
         )
 
     def output_rates(self, inputs, input_rates):
-        """Time derivatives (V1'..V4', U1'..U4') [V/s] of the outputs.
+        """Time derivatives of the outputs.
 
-        `inputs` are the arguments of `outputs` (phi, theta, psi [rad], phi_dot, theta_dot,
-        psi_dot [rad/s], phi_ref, theta_ref, psi_ref [rad]), `input_rates` their time derivatives
-        (the Euler rates, the Euler accelerations [rad/s^2], the references' rates). A voltage
-        clamped at 0 or V_max has rate 0 (see `voltage_rate`).
+        A voltage clamped at 0 or V_max has rate 0 (see `voltage_rate`).
+
+        Parameters:
+            inputs: the arguments of `outputs` (phi, theta, psi [rad], phi_dot, theta_dot, psi_dot
+                [rad/s], phi_ref, theta_ref, psi_ref [rad]).
+            input_rates: their time derivatives (the Euler rates, the Euler accelerations [rad/s^2],
+                the references' rates).
+
+        Returns:
+            (V1'..V4', U1'..U4') [V/s].
         """
         k = ANGLE_UNITS[self.angle_unit]
         d_phi, d_theta, d_psi, dd_phi, dd_theta, dd_psi, d_phi_ref, d_theta_ref, d_psi_ref = input_rates

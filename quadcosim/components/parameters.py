@@ -79,7 +79,17 @@ class Parameters:
     Kd3: float
 
     def replace(self, **changes) -> Parameters:
-        """A copy with some values changed (validated like a file)."""
+        """A copy with some values changed (validated like a file).
+
+        Parameters:
+            **changes: field -> its new value.
+
+        Returns:
+            The new Parameters.
+
+        Raises:
+            ParameterError: a value is unusable.
+        """
         new = dataclasses.replace(self, **changes)
         new.validate("replace()")
         return new
@@ -90,7 +100,14 @@ class Parameters:
         return math.sqrt(self.m * self.g / (4.0 * self.b))
 
     def validate(self, origin: str) -> None:
-        """Raise ParameterError naming `origin` and the field when a value is unusable."""
+        """Check every value.
+
+        Parameters:
+            origin: where the values come from, for the message.
+
+        Raises:
+            ParameterError: naming `origin` and the field, when a value is unusable.
+        """
         for name in BODY_FIELDS + ("V_max",) + GAIN_FIELDS:
             value = getattr(self, name)
             if not math.isfinite(value):
@@ -125,7 +142,17 @@ def _value(table: dict, section: str, name: str, origin: str) -> float:
 
 
 def load_parameters(path: str | Path | None = None) -> Parameters:
-    """Read a parameter file (default: the paper's, quadcosim/components/data/parameters.toml)."""
+    """Read a parameter file.
+
+    Parameters:
+        path: the file (default: the paper's, quadcosim/components/data/parameters.toml).
+
+    Returns:
+        The Parameters.
+
+    Raises:
+        ParameterError: naming the file, when it is missing, malformed or holds an unusable value.
+    """
     path = Path(path) if path is not None else DEFAULT_FILE
     origin = str(path)
     try:

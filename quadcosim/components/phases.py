@@ -23,5 +23,12 @@ PHASES = tuple(NAMES)
 
 
 def is_phase(value) -> bool:
-    """True when `value` is an integer movement phase 1..8."""
+    """Whether `value` is an integer movement phase 1..8.
+
+    Parameters:
+        value: the value.
+
+    Returns:
+        True when it is.
+    """
     return isinstance(value, int) and not isinstance(value, bool) and CLIMB <= value <= HOVER

@@ -25,12 +25,31 @@ DEFAULT_HYSTERESIS = 0.1
 
 
 def clamp_voltage(V: float, V_max: float) -> float:
-    """The voltage a motor gets from a command V: clamped to [0, V_max] [V]."""
+    """The voltage a motor gets from a command V: clamped to [0, V_max].
+
+    Parameters:
+        V: the command [V].
+        V_max: the supply voltage [V].
+
+    Returns:
+        The clamped voltage [V].
+    """
     return 0.0 if V < 0.0 else (V_max if V > V_max else V)
 
 
 def motor_step(w: float, V: float, K: float, a: float, h: float) -> float:
-    """Exact solution of w' = -a w + K V after h seconds at constant V [rad/s]; never below 0."""
+    """Exact solution of w' = -a w + K V after h seconds at constant V; never below 0.
+
+    Parameters:
+        w: the speed at the step's start [rad/s].
+        V: the voltage [V].
+        K: the input gain [rad/s^2 per V].
+        a: the pole [1/s].
+        h: the step [s].
+
+    Returns:
+        The speed after h [rad/s].
+    """
     if a == 0.0:
         w_new = w + K * V * h
     else:
@@ -50,10 +69,22 @@ def _linear_piece(w: float, V: float, dV: float, K: float, a: float, h: float) -
 
 
 def motor_ramp_step(w: float, V: float, dV: float, K: float, a: float, h: float, V_max: float) -> float:
-    """Exact solution of w' = -a w + K clamp(V + dV t) after h seconds [rad/s]; never below 0.
+    """Exact solution of w' = -a w + K clamp(V + dV t) after h seconds; never below 0.
 
-    V [V] is the command at the step's start and dV [V/s] its rate; the clamp to [0, V_max] splits
-    the step where the ramp crosses 0 or V_max. With dV = 0 this is `motor_step`, bit for bit.
+    The clamp to [0, V_max] splits the step where the ramp crosses 0 or V_max. With dV = 0 this is
+    `motor_step`, bit for bit.
+
+    Parameters:
+        w: the speed at the step's start [rad/s].
+        V: the command at the step's start [V].
+        dV: its rate [V/s].
+        K: the input gain [rad/s^2 per V].
+        a: the pole [1/s].
+        h: the step [s].
+        V_max: the supply voltage [V].
+
+    Returns:
+        The speed after h [rad/s].
     """
     if dV == 0.0:
         return motor_step(w, clamp_voltage(V, V_max), K, a, h)
@@ -70,7 +101,16 @@ def motor_ramp_step(w: float, V: float, dV: float, K: float, a: float, h: float,
 
 
 def voltage_rate(V: float, dV: float, V_max: float) -> float:
-    """Rate [V/s] of the clamped voltage clamp(V + dV t) at t = 0+: dV, or 0 where it is saturated."""
+    """Rate of the clamped voltage clamp(V + dV t) at t = 0+: dV, or 0 where it is saturated.
+
+    Parameters:
+        V: the command [V].
+        dV: its rate [V/s].
+        V_max: the supply voltage [V].
+
+    Returns:
+        The rate [V/s].
+    """
     if V < 0.0 or V > V_max or (V == 0.0 and dV < 0.0) or (V == V_max and dV > 0.0):
         return 0.0
     return dV
@@ -110,7 +150,14 @@ class Propulsion:
         self.a = tuple(model.a for model in params.models)
 
     def nearest_model(self, w: float) -> int:
-        """1-based index of the model whose operating speed is nearest w [rad/s]."""
+        """1-based index of the model whose operating speed is nearest w.
+
+        Parameters:
+            w: the rotor speed [rad/s].
+
+        Returns:
+            The model's index.
+        """
         return nearest_model(w, self.params)
 
     def _speed_rule(self, w: float, current: int) -> int:
@@ -134,10 +181,15 @@ class Propulsion:
         return K[j - 1] + s * (K[j] - K[j - 1]), a[j - 1] + s * (a[j] - a[j - 1])
 
     def select(self, w, phase: int, current):
-        """Models for the next interval: (models, K, a), each a 4-tuple.
+        """Models for the next interval.
 
-        `w` are the rotor speeds [rad/s] at the interval's start, `phase` the commanded movement
-        phase 1..8, `current` the models of the previous interval (used by the "speed" rule).
+        Parameters:
+            w: the rotor speeds at the interval's start [rad/s].
+            phase: the commanded movement phase 1..8.
+            current: the models of the previous interval (used by the "speed" rule).
+
+        Returns:
+            (models, K [rad/s^2 per V], a [1/s]), each a 4-tuple.
         """
         if self.switching == "phase":
             models = self.phase_map[phase - 1]
@@ -150,20 +202,53 @@ class Propulsion:
         return models, tuple(self.K[m - 1] for m in models), tuple(self.a[m - 1] for m in models)
 
     def initial_models(self, w, phase: int):
-        """Models at the start of a run: by phase, or nearest the initial speeds."""
+        """Models at the start of a run: by phase, or nearest the initial speeds.
+
+        Parameters:
+            w: the initial rotor speeds [rad/s].
+            phase: the commanded movement phase 1..8.
+
+        Returns:
+            The four rotors' models.
+        """
         if self.switching == "phase":
             return self.phase_map[phase - 1]
         return tuple(self.nearest_model(w[i]) for i in range(4))
 
     def advance(self, w, V, K, a, h: float, V_max: float | None = None, dV=None):
-        """Rotor speeds [rad/s] after h seconds with commands V [V], clamped to [0, V_max] (default:
-        the supply voltage `self.V_max`): held constant, or ramps V + dV t given their rates dV [V/s]."""
+        """Rotor speeds after h seconds with commands V, clamped to [0, V_max].
+
+        The commands are held constant, or ramps V + dV t given their rates dV.
+
+        Parameters:
+            w: the rotor speeds [rad/s].
+            V: the commands [V].
+            K: the input gains [rad/s^2 per V].
+            a: the poles [1/s].
+            h: the step [s].
+            V_max: the supply voltage [V] (default: `self.V_max`).
+            dV: the commands' rates [V/s] (default: held constant).
+
+        Returns:
+            The four speeds after h [rad/s].
+        """
         V_max = self.V_max if V_max is None else V_max
         if dV is None:
             return tuple(motor_step(w[i], clamp_voltage(V[i], V_max), K[i], a[i], h) for i in range(4))
         return tuple(motor_ramp_step(w[i], V[i], dV[i], K[i], a[i], h, V_max) for i in range(4))
 
     def rates(self, w, V, K, a, V_max: float | None = None):
-        """w' = -a w + K clamp(V) [rad/s^2] of speeds w [rad/s] under commands V [V]."""
+        """w' = -a w + K clamp(V) of speeds w under commands V.
+
+        Parameters:
+            w: the rotor speeds [rad/s].
+            V: the commands [V].
+            K: the input gains [rad/s^2 per V].
+            a: the poles [1/s].
+            V_max: the supply voltage [V] (default: `self.V_max`).
+
+        Returns:
+            The four w' [rad/s^2].
+        """
         V_max = self.V_max if V_max is None else V_max
         return tuple(-a[i] * w[i] + K[i] * clamp_voltage(V[i], V_max) for i in range(4))

@@ -31,7 +31,25 @@ COS_THETA_MIN = 1e-12
 
 
 def state_from_euler(x, y, z, phi, theta, psi, vx, vy, vz, p, q, r) -> State:
-    """State from position [m], ZYX Euler angles [rad], inertial velocity [m/s], body rates [rad/s]."""
+    """State from position, ZYX Euler angles, inertial velocity and body rates.
+
+    Parameters:
+        x: the position along x [m].
+        y: along y [m].
+        z: along z [m].
+        phi: the roll angle [rad].
+        theta: the pitch angle [rad].
+        psi: the yaw angle [rad].
+        vx: the inertial velocity along x [m/s].
+        vy: along y [m/s].
+        vz: along z [m/s].
+        p: the body rate about x [rad/s].
+        q: about y [rad/s].
+        r: about z [rad/s].
+
+    Returns:
+        The State (13 floats, see the module docstring).
+    """
     c1, s1 = math.cos(0.5 * phi), math.sin(0.5 * phi)
     c2, s2 = math.cos(0.5 * theta), math.sin(0.5 * theta)
     c3, s3 = math.cos(0.5 * psi), math.sin(0.5 * psi)
@@ -43,7 +61,14 @@ def state_from_euler(x, y, z, phi, theta, psi, vx, vy, vz, p, q, r) -> State:
 
 
 def euler_angles(s: State) -> tuple[float, float, float]:
-    """ZYX Euler angles (phi, theta, psi) [rad] of a state; psi in (-pi, pi]."""
+    """ZYX Euler angles of a state; psi in (-pi, pi].
+
+    Parameters:
+        s: the State.
+
+    Returns:
+        (phi, theta, psi) [rad].
+    """
     q0, q1, q2, q3 = s[6], s[7], s[8], s[9]
     phi = math.atan2(2.0 * (q0 * q1 + q2 * q3), 1.0 - 2.0 * (q1 * q1 + q2 * q2))
     sin_theta = 2.0 * (q0 * q2 - q3 * q1)
@@ -53,9 +78,14 @@ def euler_angles(s: State) -> tuple[float, float, float]:
 
 
 def euler_rates(s: State, angles: tuple[float, float, float] | None = None) -> tuple[float, float, float]:
-    """Euler angle rates (phi_dot, theta_dot, psi_dot) [rad/s] from the body rates (Eq. 22).
+    """Euler angle rates from the body rates (Eq. 22).
 
-    `angles` are euler_angles(s), when the caller has them already.
+    Parameters:
+        s: the State.
+        angles: euler_angles(s), when the caller has them already (default: computed).
+
+    Returns:
+        (phi_dot, theta_dot, psi_dot) [rad/s].
     """
     phi, theta, _ = euler_angles(s) if angles is None else angles
     p, q, r = s[10], s[11], s[12]
@@ -72,17 +102,41 @@ def _euler_terms(phi: float, theta: float) -> tuple[float, float, float, float]:
 
 
 def unwrap(psi: float, psi_prev: float) -> float:
-    """psi [rad] shifted by whole turns to lie within pi of psi_prev: a continuous yaw."""
+    """psi shifted by whole turns to lie within pi of psi_prev: a continuous yaw.
+
+    Parameters:
+        psi: the yaw angle [rad].
+        psi_prev: the previous yaw angle [rad].
+
+    Returns:
+        The shifted psi [rad].
+    """
     return psi + 2.0 * math.pi * round((psi_prev - psi) / (2.0 * math.pi))
 
 
 def rotor_momentum_speed(w) -> float:
-    """Net rotor speed Omega = w1 - w2 + w3 - w4 [rad/s] (rotors 1 and 3 spin about +z)."""
+    """Net rotor speed Omega = w1 - w2 + w3 - w4 (rotors 1 and 3 spin about +z).
+
+    Parameters:
+        w: the four rotor speeds [rad/s].
+
+    Returns:
+        Omega [rad/s].
+    """
     return w[0] - w[1] + w[2] - w[3]
 
 
 def rotor_ramp(w, w_dot, t: float):
-    """Speeds [rad/s] and their rates [rad/s^2] at t [s] on the ramps w + w_dot t, stopped at 0."""
+    """Speeds and their rates at t on the ramps w + w_dot t, stopped at 0.
+
+    Parameters:
+        w: the speeds at t = 0 [rad/s].
+        w_dot: their rates [rad/s^2].
+        t: the time into the ramp [s].
+
+    Returns:
+        (speeds [rad/s], rates [rad/s^2]).
+    """
     speeds, rates = [], []
     for wi, ri in zip(w, w_dot):
         speed = wi + ri * t
@@ -94,10 +148,15 @@ def rotor_ramp(w, w_dot, t: float):
 
 
 def euler_accelerations(s: State, s_dot: State, angles=None) -> tuple[float, float, float]:
-    """Time derivatives (phi'', theta'', psi'') [rad/s^2] of the Euler rates of Eq. 22, from the
-    state s and its time derivative s_dot (body accelerations p', q', r' in s_dot[10:13]).
+    """Time derivatives (phi'', theta'', psi'') of the Euler rates of Eq. 22.
 
-    `angles` are euler_angles(s), when the caller has them already.
+    Parameters:
+        s: the State.
+        s_dot: its time derivative (body accelerations p', q', r' in s_dot[10:13]).
+        angles: euler_angles(s), when the caller has them already (default: computed).
+
+    Returns:
+        (phi'', theta'', psi'') [rad/s^2].
     """
     phi, theta, _ = euler_angles(s) if angles is None else angles
     phi_dot, theta_dot, _ = euler_rates(s, (phi, theta, 0.0))
@@ -115,7 +174,14 @@ def euler_accelerations(s: State, s_dot: State, angles=None) -> tuple[float, flo
 
 
 def rotation_matrix(s: State):
-    """Rows of the rotation matrix body -> inertial of a state's quaternion."""
+    """Rows of the rotation matrix body -> inertial of a state's quaternion.
+
+    Parameters:
+        s: the State.
+
+    Returns:
+        The matrix's three rows.
+    """
     q0, q1, q2, q3 = s[6], s[7], s[8], s[9]
     return (
         (1 - 2 * (q2 * q2 + q3 * q3), 2 * (q1 * q2 - q0 * q3), 2 * (q1 * q3 + q0 * q2)),
@@ -142,7 +208,16 @@ class RigidBody:
         self.ground = ground
 
     def derivatives(self, s: State, w, Omega_dot: float = 0.0) -> State:
-        """Time derivative of the state at rotor speeds w [rad/s] and Omega' [rad/s^2]."""
+        """Time derivative of the state.
+
+        Parameters:
+            s: the State.
+            w: the rotor speeds [rad/s].
+            Omega_dot: the net rotor speed's rate Omega' [rad/s^2].
+
+        Returns:
+            ds/dt, a State's 13 floats.
+        """
         P = self.params
         x, y, z, vx, vy, vz, q0, q1, q2, q3, p, q, r = s
         W1, W2, W3, W4 = w[0] * w[0], w[1] * w[1], w[2] * w[2], w[3] * w[3]
@@ -178,19 +253,38 @@ class RigidBody:
         )
 
     def rotor_reaction_impulse(self, s: State, w_prev, w) -> State:
-        """The state after the rotor speeds jump from w_prev to w: r changes by -Jr dOmega / Iz."""
+        """The state after the rotor speeds jump from w_prev to w: r changes by -Jr dOmega / Iz.
+
+        Parameters:
+            s: the State.
+            w_prev: the speeds before the jump [rad/s].
+            w: the speeds after it [rad/s].
+
+        Returns:
+            The new State.
+        """
         dOmega = rotor_momentum_speed(w) - rotor_momentum_speed(w_prev)
         if dOmega == 0.0:
             return s
         return s[:12] + (s[12] - self.params.Jr * dOmega / self.params.Iz,)
 
     def advance(self, s: State, w, h: float, w_prev=None, w_dot=None) -> State:
-        """State after h seconds (RK4 substeps) with rotor speeds w [rad/s] held constant, or, given
-        their rates w_dot [rad/s^2], on the ramps `rotor_ramp(w, w_dot, t)`, the reaction torque
-        -Jr Omega' then acting within the step (when `rotor_reaction` is on).
+        """State after h seconds (RK4 substeps).
 
-        `w_prev` are the speeds at the end of the previous interval: when given (and
-        `rotor_reaction` is on) the reaction impulse of their jump to w is applied first.
+        The rotor speeds w are held constant or, given their rates w_dot, follow the ramps
+        `rotor_ramp(w, w_dot, t)`, the reaction torque -Jr Omega' then acting within the step (when
+        `rotor_reaction` is on).
+
+        Parameters:
+            s: the State.
+            w: the rotor speeds [rad/s].
+            h: the step [s].
+            w_prev: the speeds at the end of the previous interval: when given (and `rotor_reaction` is
+                on) the reaction impulse of their jump to w is applied first (default: none).
+            w_dot: the speeds' rates [rad/s^2] (default: held constant).
+
+        Returns:
+            The State after h.
         """
         if self.rotor_reaction and w_prev is not None:
             s = self.rotor_reaction_impulse(s, w_prev, w)
@@ -228,6 +322,14 @@ class RigidBody:
         return tuple(s)
 
     def gyro_torque(self, s: State, w) -> float:
-        """Magnitude of the rotor gyroscopic torque Jr Omega (q, -p, 0) [N m]."""
+        """Magnitude of the rotor gyroscopic torque Jr Omega (q, -p, 0).
+
+        Parameters:
+            s: the State.
+            w: the rotor speeds [rad/s].
+
+        Returns:
+            The torque's magnitude [N m].
+        """
         H_r = self.params.Jr * rotor_momentum_speed(w)
         return abs(H_r) * math.hypot(s[10], s[11])

@@ -42,7 +42,15 @@ class Trim:
 
 
 def squared_speeds(phase: int, params: Parameters) -> tuple[float, float, float, float]:
-    """The trim's w_i^2 [rad^2/s^2] from Table 1's equations for `phase`."""
+    """The trim's w_i^2 from Table 1's equations for `phase`.
+
+    Parameters:
+        phase: the movement phase 1..8.
+        params: the Parameters.
+
+    Returns:
+        (w1^2, w2^2, w3^2, w4^2) [rad^2/s^2].
+    """
     p = params
     weight = p.m * p.g
     if phase in (ph.CLIMB, ph.DESCEND, ph.HOVER):
@@ -70,13 +78,29 @@ def squared_speeds(phase: int, params: Parameters) -> tuple[float, float, float,
 
 
 def nearest_model(w: float, params: Parameters) -> int:
-    """1-based index of the Table 5 model whose Table 4 speed is nearest w [rad/s]."""
+    """1-based index of the Table 5 model whose Table 4 speed is nearest w.
+
+    Parameters:
+        w: the rotor speed [rad/s].
+        params: the Parameters.
+
+    Returns:
+        The model's index.
+    """
     distances = [abs(model.speed - w) for model in params.models]
     return distances.index(min(distances)) + 1
 
 
 def trim(phase: int, params: Parameters) -> Trim:
-    """Rotor speeds, models and voltages of one movement phase."""
+    """Rotor speeds, models and voltages of one movement phase.
+
+    Parameters:
+        phase: the movement phase 1..8.
+        params: the Parameters.
+
+    Returns:
+        The Trim.
+    """
     w = tuple(math.sqrt(W) for W in squared_speeds(phase, params))
     models = tuple(nearest_model(wi, params) for wi in w)
     V = tuple(wi * params.models[m - 1].a / params.models[m - 1].K for wi, m in zip(w, models))
@@ -84,15 +108,36 @@ def trim(phase: int, params: Parameters) -> Trim:
 
 
 def trim_table(params: Parameters) -> tuple[Trim, ...]:
-    """The trims of the eight phases, in phase order."""
+    """The trims of the eight phases, in phase order.
+
+    Parameters:
+        params: the Parameters.
+
+    Returns:
+        The eight Trims.
+    """
     return tuple(trim(phase, params) for phase in ph.PHASES)
 
 
 def phase_map(params: Parameters) -> tuple[tuple[int, int, int, int], ...]:
-    """Model of each rotor in each phase: `phase_map(p)[phase - 1][rotor - 1]`."""
+    """Model of each rotor in each phase: `phase_map(p)[phase - 1][rotor - 1]`.
+
+    Parameters:
+        params: the Parameters.
+
+    Returns:
+        Eight 4-tuples of 1-based model indices.
+    """
     return tuple(t.models for t in trim_table(params))
 
 
 def hover_voltage(params: Parameters) -> float:
-    """Voltage of each motor in hover [V]; U4 in hover is four times it."""
+    """Voltage of each motor in hover; U4 in hover is four times it.
+
+    Parameters:
+        params: the Parameters.
+
+    Returns:
+        The voltage [V].
+    """
     return trim(ph.HOVER, params).V[0]
