@@ -147,6 +147,11 @@ class Bar:
         self.bar = tqdm(total=total, unit="run", desc="sweep", disable=not (enabled and sys.stderr.isatty()))
 
     def update(self, row: dict) -> None:
+        """Count one run done (and failed, when it is not complete).
+
+        Parameters:
+            row: the run's row of the table.
+        """
         self.failed += not row["complete"]
         self.bar.set_postfix(failed=self.failed, refresh=False)
         self.bar.update()

@@ -93,6 +93,14 @@ def settling_column(variable: str, band: float = 0.02) -> str:
 
 
 def verdict_column(label: str) -> str:
+    """The column of a check's verdict: `LABEL.verdict`.
+
+    Parameters:
+        label: the check's label (`check_labels`).
+
+    Returns:
+        The column's name.
+    """
     return f"{label}.verdict"
 
 
@@ -139,6 +147,15 @@ def format_value(value) -> str:
 
 
 def parse_value(text: str, kind: str):
+    """A value of the CSV from its text (the inverse of `format_value`).
+
+    Parameters:
+        text: the cell's text (empty: None).
+        kind: the column's kind: float, int, bool or str.
+
+    Returns:
+        The value, or None.
+    """
     return None if text == "" else _PARSE[kind](text)
 
 

@@ -112,6 +112,11 @@ class Instances:
         return slave
 
     def release(self, slave: Instance) -> None:
+        """Free a slave that `acquire` handed out.
+
+        Parameters:
+            slave: the Instance.
+        """
         slave.free()
 
 

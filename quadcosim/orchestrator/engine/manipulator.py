@@ -31,10 +31,24 @@ class ScenarioManager:
         self.next_time = self.events[0].time if self.events else math.inf
 
     def start(self, slaves: dict[str, Instance], step: float) -> None:
+        """Bind to the instances the events set.
+
+        Parameters:
+            slaves: instance name -> its Instance.
+            step: the macro step [s]; an event is met to within 1e-9 of it.
+        """
         self.slaves = slaves
         self.slack = 1e-9 * step
 
     def due(self, t: float) -> bool:
+        """Whether the next event is due at t.
+
+        Parameters:
+            t: the communication point [s].
+
+        Returns:
+            True when t is at or past the next event's time (to within 1e-9 of a step).
+        """
         return t >= self.next_time - self.slack
 
     def apply(self, t: float) -> None:

@@ -20,9 +20,20 @@ class Observer:
     """Called by the execution: `start` once, `observe` at every communication point, `finish` once."""
 
     def start(self, slaves: list[Instance], t: float) -> None:
+        """Called once, before the first communication point.
+
+        Parameters:
+            slaves: the instances.
+            t: the start time [s].
+        """
         pass
 
     def observe(self, t: float) -> None:
+        """Called at every communication point.
+
+        Parameters:
+            t: the communication point [s].
+        """
         pass
 
     def finish(self) -> None:

@@ -150,4 +150,12 @@ class Call:
 
     @classmethod
     def of(cls, entry: Entry) -> Call:
+        """The Call of a plan entry.
+
+        Parameters:
+            entry: the Entry.
+
+        Returns:
+            The Call: the entry's bound function and its multiple.
+        """
         return cls(entry.bound(), entry.multiple)

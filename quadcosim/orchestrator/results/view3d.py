@@ -111,6 +111,14 @@ class Flight:
         return sorted({int(np.searchsorted(progress, q)) for q in np.linspace(0, progress[-1], n)})
 
     def title(self, text: str) -> str:
+        """The title, with how much the body is enlarged when it is drawn enlarged.
+
+        Parameters:
+            text: the title.
+
+        Returns:
+            The title, with " (body drawn S x its size)" when the body is enlarged.
+        """
         return text + (f" (body drawn {self.scale:.3g} x its size)" if self.scale > 1.001 else "")
 
 
@@ -150,6 +158,11 @@ class Drawing:
         self.length = length
 
     def pose(self, k: int) -> None:
+        """Move the body's artists to sample k.
+
+        Parameters:
+            k: the sample's index.
+        """
         f = self.flight
         R, p, s = f.rotation[k], f.position[k], f.scale
         heading = rotations(0.0, 0.0, f.attitude[k][2])[0]
