@@ -254,9 +254,9 @@ class Kernel:
 
         Parameters:
             t: the current time [s].
-            end: the end of the run [s].
+            end: the time it steps towards [s].
             event_at: the time of the next event [s].
-            stop_at: the time to stop at [s].
+            stop_at: the next point Python has work at (an observer's) [s].
 
         Returns:
             The point reached [s]; None when Ctrl-C came before any step.

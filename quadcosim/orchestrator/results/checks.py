@@ -109,7 +109,7 @@ class Check:
         Parameters:
             time: the sample times [s].
             x: the samples.
-            stop_time: the stop time the check was written for (its scenario's) [s] (default: none).
+            stop_time: the stop time the check was written for (its scenario's) [s] (None: always judged).
 
         Returns:
             The CheckResult.
