@@ -103,7 +103,7 @@ def plan(parameters: list[Parameter], samples: int | None = None, seed: int = 0)
 
     Parameters:
         parameters: the swept parameters.
-        samples: the number of draws of the random parameters (default: none).
+        samples: the number of draws of the random parameters (None: there are none).
         seed: the seed of numpy's default generator.
 
     Returns:
