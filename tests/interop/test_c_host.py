@@ -1,8 +1,8 @@
 """A C program loads our pythonfmu FMUs with dlopen and steps them: with no environment at all (the
 shim loads the Python the FMU records), and in the environment `quadcosim env` prints.
 
-The host (quadcosim/interop/c_host/host.c) is compiled here by the system C compiler against the FMI 2.0
-headers that fmpy ships; it gets the GUID and the value references from modelDescription.xml.
+The host (quadcosim/interop/c_host/host.c) is compiled here (tests/support/c_hosts.py);
+it gets the GUID and the value references from modelDescription.xml.
 """
 
 import math
@@ -13,7 +13,6 @@ import subprocess
 import sys
 from pathlib import Path
 
-import fmpy
 import numpy as np
 import pytest
 from fmpy import extract, read_model_description
@@ -23,10 +22,10 @@ from quadcosim.fmus.build import FMUS, ensure_built
 from quadcosim.fmus.shim.python import RECORD, find_libpython, package_dirs
 from quadcosim.fmus.shim.toolchain import compilers
 from quadcosim.interop.container import export_fmu
+from tests.support.c_hosts import compile_host
 
 pytestmark = pytest.mark.peers  # the C host
 
-HOST_SOURCE = Path(__file__).resolve().parents[2] / "quadcosim" / "interop" / "c_host" / "host.c"
 STEP = 0.001
 N_STEPS = 1000
 BODY_OUTPUTS = ("x", "y", "z", "phi", "theta", "psi", "vx", "vy", "vz", "p", "q", "r")
@@ -34,29 +33,7 @@ BODY_OUTPUTS = ("x", "y", "z", "phi", "theta", "psi", "vx", "vy", "vz", "p", "q"
 
 @pytest.fixture(scope="session")
 def host(tmp_path_factory) -> Path:
-    compiler = shutil.which("gcc") or shutil.which("cc")
-    if compiler is None:
-        pytest.skip("no C compiler on PATH")
-    executable = tmp_path_factory.mktemp("c_host") / "host"
-    headers = os.path.join(os.path.dirname(fmpy.__file__), "c-code")
-    subprocess.run(
-        [
-            compiler,
-            "-std=c99",
-            "-D_DEFAULT_SOURCE",
-            "-Wall",
-            "-Wextra",
-            "-Werror",
-            "-I",
-            headers,
-            str(HOST_SOURCE),
-            "-ldl",
-            "-o",
-            str(executable),
-        ],
-        check=True,
-    )
-    return executable
+    return compile_host("host.c", tmp_path_factory.mktemp("c_host") / "host")
 
 
 @pytest.fixture(scope="session")

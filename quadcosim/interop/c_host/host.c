@@ -22,8 +22,7 @@
 #include <string.h>
 
 #include "fmi2FunctionTypes.h"
-
-#define MAX_VARS 64
+#include "command_line.h"
 
 typedef struct {
     void *library;
@@ -52,19 +51,6 @@ static void logger(fmi2ComponentEnvironment env, fmi2String instance, fmi2Status
     vfprintf(stderr, message, args);
     va_end(args);
     fputc('\n', stderr);
-}
-
-static int usage(const char *problem) {
-    fprintf(stderr, "host: %s\nusage: host FMU_DIR MODEL_IDENTIFIER GUID STEPS STEP_SIZE "
-                    "[-s VR=VALUE]... [-o NAME=VR]...\n", problem);
-    return 2;
-}
-
-/* Resolve one fmi2 function by name; NULL (and a message) when the library lacks it. */
-static void *resolve(void *library, const char *name) {
-    void *symbol = dlsym(library, name);
-    if (symbol == NULL) fprintf(stderr, "host: the FMU does not export %s\n", name);
-    return symbol;
 }
 
 static int load(Fmu *fmu, const char *dir, const char *model_identifier) {
@@ -110,26 +96,6 @@ static void resource_uri_of(const char *dir, char *uri, size_t size) {
     snprintf(uri + n, size - n, "/resources");
 }
 
-/* Parse "KEY=VALUE" with a numeric side; 1 on success. */
-static int parse_set(const char *arg, fmi2ValueReference *vr, fmi2Real *value) {
-    char *end;
-    unsigned long number = strtoul(arg, &end, 10);
-    if (end == arg || *end != '=') return 0;
-    *vr = (fmi2ValueReference)number;
-    *value = strtod(end + 1, &end);
-    return end != arg && *end == '\0';
-}
-
-static int parse_out(const char *arg, const char **name, size_t *name_length, fmi2ValueReference *vr) {
-    const char *equals = strrchr(arg, '=');
-    char *end;
-    if (equals == NULL || equals == arg) return 0;
-    *name = arg;
-    *name_length = (size_t)(equals - arg);
-    *vr = (fmi2ValueReference)strtoul(equals + 1, &end, 10);
-    return end != equals + 1 && *end == '\0';
-}
-
 /* 1 when the call succeeded (OK or Warning); otherwise names the call on stderr. */
 static int ok(fmi2Status status, const char *call) {
     if (status > worst) worst = status;
@@ -141,78 +107,51 @@ static int ok(fmi2Status status, const char *call) {
 
 static int print_row(Fmu *fmu, fmi2Component c, double time, const fmi2ValueReference *vrs, size_t n) {
     fmi2Real values[MAX_VARS];
-    size_t i;
     if (n > 0 && !ok(fmu->getReal(c, vrs, n, values), "fmi2GetReal")) return 0;
-    printf("%.17g", time);
-    for (i = 0; i < n; i++) printf(",%.17g", values[i]);
-    putchar('\n');
+    print_values(time, values, n);
     return 1;
 }
 
 int main(int argc, char **argv) {
-    fmi2ValueReference set_vrs[MAX_VARS], out_vrs[MAX_VARS];
-    fmi2Real set_values[MAX_VARS];
-    const char *out_names[MAX_VARS];
-    size_t out_name_lengths[MAX_VARS], n_set = 0, n_out = 0, i;
-    char resource_uri[3 * PATH_MAX + 32], real_dir[PATH_MAX];
+    char resource_uri[3 * PATH_MAX + 32];
     fmi2CallbackFunctions callbacks = {logger, calloc, free, NULL, NULL};
+    Command command;
     Fmu fmu;
     fmi2Component c;
-    long steps, k;
-    double h, time = 0.0;
-    char *end;
-    int a, failed = 0;
+    long k;
+    double time = 0.0;
+    size_t i;
+    int failed = 0, bad = parse_command(argc, argv, &command);
 
-    if (argc < 6) return usage("too few arguments");
-    steps = strtol(argv[4], &end, 10);
-    if (*end != '\0' || steps < 0) return usage("STEPS must be a whole number >= 0");
-    h = strtod(argv[5], &end);
-    if (*end != '\0' || !(h > 0.0)) return usage("STEP_SIZE must be a number > 0");
-    for (a = 6; a < argc; a += 2) {
-        if (a + 1 >= argc) return usage("an option without its value");
-        if (strcmp(argv[a], "-s") == 0 && n_set < MAX_VARS) {
-            if (!parse_set(argv[a + 1], &set_vrs[n_set], &set_values[n_set]))
-                return usage("-s takes VR=VALUE (a number each)");
-            n_set++;
-        } else if (strcmp(argv[a], "-o") == 0 && n_out < MAX_VARS) {
-            if (!parse_out(argv[a + 1], &out_names[n_out], &out_name_lengths[n_out], &out_vrs[n_out]))
-                return usage("-o takes NAME=VR");
-            n_out++;
-        } else {
-            return usage("unknown option, or more than 64 of one kind");
-        }
-    }
-    if (realpath(argv[1], real_dir) == NULL) return usage("FMU_DIR does not exist");
-    resource_uri_of(real_dir, resource_uri, sizeof resource_uri);
+    if (bad) return bad;
+    resource_uri_of(command.dir, resource_uri, sizeof resource_uri);
 
     memset(&fmu, 0, sizeof fmu);
-    if (!load(&fmu, real_dir, argv[2])) {
+    if (!load(&fmu, command.dir, command.model_identifier)) {
         if (fmu.library) dlclose(fmu.library);
         return 1;
     }
-    c = fmu.instantiate("instance", fmi2CoSimulation, argv[3], resource_uri, &callbacks, fmi2False, fmi2True);
+    c = fmu.instantiate("instance", fmi2CoSimulation, command.guid, resource_uri, &callbacks, fmi2False, fmi2True);
     if (c == NULL) {
         fprintf(stderr, "host: fmi2Instantiate failed (the FMU's message, if any, is above)\n");
         dlclose(fmu.library);
         return 1;
     }
-    for (i = 0; i < n_set && !failed; i++)
-        failed = !ok(fmu.setReal(c, &set_vrs[i], 1, &set_values[i]), "fmi2SetReal");
+    for (i = 0; i < command.n_set && !failed; i++)
+        failed = !ok(fmu.setReal(c, &command.set_vrs[i], 1, &command.set_values[i]), "fmi2SetReal");
     if (!failed) failed = !ok(fmu.setupExperiment(c, fmi2False, 0.0, 0.0, fmi2False, 0.0),
                               "fmi2SetupExperiment");
     if (!failed) failed = !ok(fmu.enterInitializationMode(c), "fmi2EnterInitializationMode");
     if (!failed) failed = !ok(fmu.exitInitializationMode(c), "fmi2ExitInitializationMode");
 
     if (!failed) {
-        printf("time");
-        for (i = 0; i < n_out; i++) printf(",%.*s", (int)out_name_lengths[i], out_names[i]);
-        putchar('\n');
-        failed = !print_row(&fmu, c, time, out_vrs, n_out);
+        print_header(&command);
+        failed = !print_row(&fmu, c, time, command.out_vrs, command.n_out);
     }
-    for (k = 0; k < steps && !failed; k++) {
-        failed = !ok(fmu.doStep(c, time, h, fmi2True), "fmi2DoStep");
-        time = (double)(k + 1) * h; /* no accumulated rounding over many steps */
-        if (!failed) failed = !print_row(&fmu, c, time, out_vrs, n_out);
+    for (k = 0; k < command.steps && !failed; k++) {
+        failed = !ok(fmu.doStep(c, time, command.step_size, fmi2True), "fmi2DoStep");
+        time = (double)(k + 1) * command.step_size; /* no accumulated rounding over many steps */
+        if (!failed) failed = !print_row(&fmu, c, time, command.out_vrs, command.n_out);
     }
     if (!failed) failed = !ok(fmu.terminate(c), "fmi2Terminate");
     /* After fmi2Fatal the instance must not be touched again (pythonfmu has released it). */
