@@ -27,7 +27,9 @@ FMUs built on demand go to the per-user cache (`quadcosim.cache`), one folder pe
 `fmi=3` builds the same three as FMI 3.0 FMUs with pythonfmu3 (`<cache>/build/<name>-fmi3-<h>/`):
 the script is quadcosim/fmus/quadcosim_<fmu>_fmu3.py, the package `_quadcosim_<fmu>3_<h>` carries
 quadcosim/fmus/fmi3/ besides, and resources/pythonfmu/ holds pythonfmu 0.7.0's Python sources, which the
-FMI 2.0 slave behind each FMI 3.0 block is written against (quadcosim/fmus/fmi3/__init__.py). No shim.
+FMI 2.0 slave behind each FMI 3.0 block is written against (quadcosim/fmus/fmi3/__init__.py). With gcc,
+binaries/x86_64-linux/ has the FMI 3.0 shim (quadcosim/fmus/shim/shim3.c) in front of pythonfmu3's library,
+and resources/ the same record; the other platforms keep pythonfmu3's library alone.
 """
 
 from __future__ import annotations
@@ -113,7 +115,7 @@ def sources(fmu: Fmu) -> list[Path]:
     """The files an FMU is made from (its version hash covers exactly these)."""
     shipped = [path for name in fmu.shipped for path in _files(FMUS_DIR / name)]
     shared = [FMUS_DIR / name for name in ("build.py", "documentation.py")]
-    return [*_files(COMPONENTS_DIR), *shipped, *shared, *(shim.SOURCES if fmu.fmi == 2 else ()), fmu.script]
+    return [*_files(COMPONENTS_DIR), *shipped, *shared, *shim.SOURCES, fmu.script]
 
 
 @functools.cache
@@ -154,9 +156,10 @@ def _sources_state(fmu: Fmu) -> tuple[str, int]:
 
         supported.require("pythonfmu3")
         versions += f"pythonfmu3 {pythonfmu3.__version__}\0"
+        platforms = sorted(set(compilers()) & {"linux64"})
     else:
         platforms = sorted(compilers())
-        versions += f"shim {' '.join(platforms)}\0{python_record() if 'linux64' in platforms else ''}\0"
+    versions += f"shim {' '.join(platforms)}\0{python_record() if 'linux64' in platforms else ''}\0"
     paths = sources(fmu)
     stamps = tuple(_stamp(path) for path in paths)
     key = (versions, stamps)
@@ -229,6 +232,8 @@ def build_one(fmu: Fmu, out_dir: Path) -> Path:
             _forget(stage, loaded_before)
         if platforms:
             shim.install(built, fmu.name, platforms)
+        elif fmu.fmi == 3 and "linux64" in compilers():
+            shim.install3(built, fmu.name, compilers()["linux64"])
         from .documentation import index_html
 
         with zipfile.ZipFile(built, "a") as archive:

@@ -166,14 +166,6 @@ def unzipped(tmp_path_factory):
     return found
 
 
-@pytest.fixture
-def bare(tmp_path):
-    """(environment, working folder) of `env -i HOME=<elsewhere>`, run from another empty folder."""
-    (tmp_path / "home").mkdir()
-    (tmp_path / "elsewhere").mkdir()
-    return {"HOME": str(tmp_path / "home")}, tmp_path / "elsewhere"
-
-
 @shimmed
 @pytest.mark.parametrize("name", [fmu.name for fmu in FMUS])
 def test_each_fmu_runs_in_the_c_host_with_no_environment_at_all(host, unzipped, bare, name):

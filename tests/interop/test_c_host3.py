@@ -1,7 +1,9 @@
 """The FMI 3.0 C host (quadcosim/interop/c_host/host3.c) loads an FMI 3.0 co-simulation FMU with dlopen,
 steps it and prints its Float64 outputs: the same numbers as fmpy's FMU3Slave.
 
-Here on Motors3 (tests/support/c_fmus3.py), a C FMU that needs no Python."""
+On Motors3 (tests/support/c_fmus3.py), a C FMU that needs no Python, then on our three pythonfmu3
+blocks with no environment at all: their shim (quadcosim/fmus/shim/shim3.c) loads the Python they
+record, as the FMI 2.0 blocks' shim does (tests/interop/test_c_host.py)."""
 
 from __future__ import annotations
 
@@ -13,6 +15,9 @@ import pytest
 from fmpy import extract, read_model_description
 from fmpy.fmi3 import FMU3Slave
 
+from quadcosim.fmus.build import FMUS3, ensure_built
+from quadcosim.fmus.shim.toolchain import compilers
+from tests.interop.test_c_host import EXPERIMENTS, broken_copy
 from tests.support import c_fmus3
 from tests.support.c_hosts import compile_host
 
@@ -39,10 +44,11 @@ def motors3(tmp_path_factory):
     return unzip(c_fmus3.build_motors3(), tmp_path_factory.mktemp("Motors3"))
 
 
-def run_host3(host3, unzipdir, md, vrs, settings, outputs, steps, env=None, cwd=None):
-    """Run the FMI 3.0 C host (in `cwd`, environment `env`); (completed process, rows as an array:
-    time then the outputs, None when it failed)."""
-    args = [str(host3), str(unzipdir), md.coSimulation.modelIdentifier, md.guid, str(steps), repr(STEP)]
+def run_host3(host3, unzipdir, md, vrs, settings, outputs, steps, env=None, cwd=None, model=None):
+    """Run the FMI 3.0 C host (in `cwd`, environment `env`, on the library of `model`, default the
+    FMU's own); (completed process, rows as an array: time then the outputs, None when it failed)."""
+    model = model or md.coSimulation.modelIdentifier
+    args = [str(host3), str(unzipdir), model, md.guid, str(steps), repr(STEP)]
     for name, value in settings.items():
         args += ["-s", f"{vrs[name]}={value!r}"]
     for name in outputs:
@@ -106,3 +112,67 @@ def test_host3_rejects_a_bad_command_line(host3):
     args = [str(host3), "somewhere", "X", "token", "ten", "0.001"]
     done = subprocess.run(args, capture_output=True, text=True)
     assert done.returncode == 2 and "STEPS" in done.stderr
+
+
+# ------------------------------------------------- our pythonfmu3 blocks: the shim loads Python
+
+shimmed = pytest.mark.skipif("linux64" not in compilers(), reason="no C compiler: the FMUs carry no shim")
+
+
+@pytest.fixture(scope="session")
+def blocks3(tmp_path_factory):
+    """name -> (extracted folder, modelDescription, name -> value reference) of each FMI 3.0 block."""
+    return {name: unzip(fmu, tmp_path_factory.mktemp(name)) for name, fmu in ensure_built(fmi=3).items()}
+
+
+@shimmed
+@pytest.mark.parametrize("name", [fmu.name for fmu in FMUS3])
+def test_each_fmi3_block_runs_in_the_c_host_with_no_environment_at_all(host3, blocks3, bare, name):
+    """No LD_PRELOAD, PYTHONPATH, PATH or HOME of the build: the same numbers as fmpy in Python
+    (where the shim finds Python in the process and only forwards)."""
+    unzipdir, md, vrs = blocks3[name]
+    settings, outputs = EXPERIMENTS[name]
+    env, cwd = bare
+    done, rows = run_host3(host3, unzipdir, md, vrs, settings, outputs, 200, env, cwd)
+    assert done.returncode == 0, done.stderr
+    reference = run_fmpy3(unzipdir, md, vrs, settings, outputs, 200)
+    assert np.max(np.abs(rows - reference)) <= 1e-12
+    assert np.max(np.abs(rows[:, 1:])) > 1.0  # not all zeros, the start values
+
+
+@shimmed
+def test_pythonfmu3s_own_library_without_the_environment_cannot_load(host3, blocks3, bare):
+    """What the shim is for: pythonfmu3's library, loaded directly, needs libpython in the process."""
+    unzipdir, md, vrs = blocks3["RigidBody"]
+    env, cwd = bare
+    done, _ = run_host3(host3, unzipdir, md, vrs, {}, ("z",), 1, env, cwd, model="RigidBody_pythonfmu")
+    assert done.returncode == 1
+    assert "undefined symbol" in done.stderr and "Py" in done.stderr
+
+
+GONE = "/nonexistent/quadcosim-test"
+
+
+@shimmed
+@pytest.mark.parametrize(
+    ("key", "value", "named"),
+    [
+        ("library", f"{GONE}/libpython3.11.so.1.0", f"is gone: {GONE}/libpython3.11.so.1.0: No such file"),
+        ("path", f"{GONE}/site-packages", f"is gone: {GONE}/site-packages: No such file"),
+        (None, None, "RigidBody/resources/shim_python.txt: No such file"),
+    ],
+    ids=["libpython gone", "site-packages gone", "no record"],
+)
+def test_a_broken_record_fails_fmi3_instantiate_with_one_message(
+    host3, blocks3, bare, tmp_path, key, value, named
+):
+    unzipdir, md, vrs = blocks3["RigidBody"]
+    copy = broken_copy(unzipdir, tmp_path / "RigidBody", key, value)
+    env, cwd = bare
+    done, _ = run_host3(host3, copy, md, vrs, {}, ("z",), 1, env, cwd)
+    assert done.returncode == 1, done.stderr  # not a signal
+    messages = [line for line in done.stderr.splitlines() if line.startswith("[instance]")]
+    assert len(messages) == 1, done.stderr
+    assert messages[0].startswith("[instance] Error logStatusError: fmi3InstantiateCoSimulation: ")
+    assert named in messages[0] and "`quadcosim build`" in messages[0]
+    assert "host: fmi3InstantiateCoSimulation failed" in done.stderr

@@ -9,6 +9,9 @@ archive gets `resources/shim_python.txt` too: the Python the shim starts when it
 compiled with `shim_model.h`, written here from the FMU's interface table (`header`): per value
 reference the variable's name, whether it is an input or an output with derivatives, their
 order, and its partner (quadcosim/fmus/runtime/derivatives.py).
+
+`install3(fmu, model, compiler)` does the same for a pythonfmu3 FMU (FMI 3.0) on Linux alone, with
+shim3.c, which only forwards and loads Python: its other platforms keep pythonfmu3's library.
 """
 
 from __future__ import annotations
@@ -32,9 +35,15 @@ from ..runtime.derivatives import partners
 from . import python
 
 HERE = Path(__file__).resolve().parent
-SHIM_C = HERE / "shim.c"
-#: The files the shim is made from (an FMU's sources include them).
-SOURCES = (SHIM_C, HERE / "build.py", HERE / "toolchain.py", HERE / "python.py")
+SHIM_C, SHIM3_C = HERE / "shim.c", HERE / "shim3.c"
+#: The files the shims are made from (an FMU's sources include them).
+SOURCES = (
+    SHIM_C,
+    SHIM3_C,
+    *(HERE / name for name in ("python_runtime.c", "build.py", "toolchain.py", "python.py")),
+)
+#: The one platform of the FMI 3.0 shim (FMI 3.0's linux64): elsewhere pythonfmu3's library stays alone.
+FMI3_PLATFORM = "x86_64-linux"
 EXTENSIONS = {"linux64": ".so", "win64": ".dll"}
 #: Flags besides -O2 and the include folders, per platform.
 FLAGS = {
@@ -84,15 +93,16 @@ def header(model: str, table: Table) -> str:
     ))  # fmt: skip
 
 
-def compile_shim(platform: str, compiler: str, header_dir: Path, library: Path) -> str:
-    """Compile shim.c with header_dir/shim_model.h into `library`; returns the compiler's warnings."""
+def compile_shim(platform: str, compiler: str, header_dir: Path, library: Path, source: Path = SHIM_C) -> str:
+    """Compile `source` (shim.c with header_dir/shim_model.h, or shim3.c) into `library`; returns the
+    compiler's warnings."""
     includes = ("-I", str(Path(fmpy.__file__).parent / "c-code"), "-I", str(header_dir))
     command = [compiler, "-std=c99", "-O2", "-Wall", "-Wextra", *FLAGS[platform], *includes,
-               "-o", str(library), str(SHIM_C), *LIBRARIES[platform]]  # fmt: skip
+               "-o", str(library), str(source), *LIBRARIES[platform]]  # fmt: skip
     result = subprocess.run(command, capture_output=True, text=True)
     if result.returncode != 0:
         lines = result.stderr.strip().splitlines() or [f"exit status {result.returncode}"]
-        raise ShimBuildError(f"{compiler} could not compile {SHIM_C} for {platform}: "
+        raise ShimBuildError(f"{compiler} could not compile {source} for {platform}: "
                              f"{next((line for line in lines if 'error' in line), lines[0])}")  # fmt: skip
     return result.stderr.strip()
 
@@ -116,21 +126,37 @@ def install(fmu: Path, model: str, compilers: Mapping[str, str]) -> None:
         for platform, compiler in compilers.items():
             shims[platform] = Path(work) / f"{model}{EXTENSIONS[platform]}"
             compile_shim(platform, compiler, Path(work), shims[platform])
-        partial = fmu.with_name(fmu.name + ".partial")
-        with zipfile.ZipFile(fmu) as source, zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as archive:
-            shipped = set()
-            for info in source.infolist():
-                folder, _, name = info.filename.rpartition("/")
-                platform = folder.removeprefix("binaries/") if folder.startswith("binaries/") else None
-                if platform is None:
-                    archive.writestr(info, source.read(info))
-                elif platform in shims and name == shims[platform].name:
-                    archive.writestr(f"{folder}/{model}_pythonfmu{EXTENSIONS[platform]}", source.read(info))
-                    archive.write(shims[platform], info.filename)
-                    shipped.add(platform)
-            if "linux64" in shims:
-                archive.writestr(f"resources/{python.RECORD}", python.record())
-            if shipped != set(shims):
-                missing = ", ".join(sorted(set(shims) - shipped))
-                raise ShimBuildError(f"{fmu}: pythonfmu's archive has no library for {missing}")
-        os.replace(partial, fmu)
+        folders = {f"binaries/{platform}": shim for platform, shim in shims.items()}
+        _put(fmu, model, folders, keep_others=False)
+
+
+def install3(fmu: Path, model: str, compiler: str) -> None:
+    """Put shim3.c, compiled by `compiler` (linux64's), in front of pythonfmu3's library of the
+    archive `fmu` (binaries/x86_64-linux/<model>.so; the other platforms' stay; rewritten atomically)."""
+    with tempfile.TemporaryDirectory(prefix="quadcosim-shim-") as work:
+        library = Path(work) / f"{model}.so"
+        compile_shim("linux64", compiler, Path(work), library, SHIM3_C)
+        _put(fmu, model, {f"binaries/{FMI3_PLATFORM}": library}, keep_others=True)
+
+
+def _put(fmu: Path, model: str, shims: Mapping[str, Path], keep_others: bool) -> None:
+    """Rewrite the archive `fmu` (atomically): in each folder of `shims`, pythonfmu's library
+    <model>.so|.dll becomes <model>_pythonfmu.so|.dll and the shim takes its name; the other
+    binaries stay when `keep_others`, else they go; with a Linux shim, resources/ gets the record."""
+    partial = fmu.with_name(fmu.name + ".partial")
+    with zipfile.ZipFile(fmu) as source, zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as archive:
+        shipped = set()
+        for info in source.infolist():
+            folder, _, name = info.filename.rpartition("/")
+            if folder in shims and name == shims[folder].name:
+                archive.writestr(f"{folder}/{model}_pythonfmu{shims[folder].suffix}", source.read(info))
+                archive.write(shims[folder], info.filename)
+                shipped.add(folder)
+            elif keep_others or not folder.startswith("binaries/"):
+                archive.writestr(info, source.read(info))
+        if any(shim.suffix == ".so" for shim in shims.values()):
+            archive.writestr(f"resources/{python.RECORD}", python.record())
+        if shipped != set(shims):
+            missing = ", ".join(sorted(folder.removeprefix("binaries/") for folder in set(shims) - shipped))
+            raise ShimBuildError(f"{fmu}: pythonfmu's archive has no library for {missing}")
+    os.replace(partial, fmu)
