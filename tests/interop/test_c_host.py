@@ -7,7 +7,6 @@ it gets the GUID and the value references from modelDescription.xml.
 
 import math
 import os
-import shlex
 import shutil
 import subprocess
 import sys
@@ -34,21 +33,6 @@ BODY_OUTPUTS = ("x", "y", "z", "phi", "theta", "psi", "vx", "vy", "vz", "p", "q"
 @pytest.fixture(scope="session")
 def host(tmp_path_factory) -> Path:
     return compile_host("host.c", tmp_path_factory.mktemp("c_host") / "host")
-
-
-@pytest.fixture(scope="session")
-def printed_env() -> dict[str, str]:
-    """The variables `quadcosim env` prints, parsed from its export lines."""
-    command = [sys.executable, "-m", "quadcosim", "env"]  # = quadcosim env
-    out = subprocess.run(command, capture_output=True, text=True, check=True).stdout
-    env = {}
-    for line in out.splitlines():
-        export, assignment = shlex.split(line)
-        assert export == "export"
-        name, _, value = assignment.partition("=")
-        env[name] = value
-    assert {"LD_PRELOAD", "PYTHONPATH"} <= env.keys()
-    return env
 
 
 @pytest.fixture(scope="session")

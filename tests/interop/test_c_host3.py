@@ -17,7 +17,7 @@ from fmpy.fmi3 import FMU3Slave
 
 from quadcosim.fmus.build import FMUS3, ensure_built
 from quadcosim.fmus.shim.toolchain import compilers
-from tests.interop.test_c_host import EXPERIMENTS, broken_copy
+from tests.interop.test_c_host import EXPERIMENTS, broken_copy, host_env
 from tests.support import c_fmus3
 from tests.support.c_hosts import compile_host
 
@@ -176,3 +176,15 @@ def test_a_broken_record_fails_fmi3_instantiate_with_one_message(
     assert messages[0].startswith("[instance] Error logStatusError: fmi3InstantiateCoSimulation: ")
     assert named in messages[0] and "`quadcosim build`" in messages[0]
     assert "host: fmi3InstantiateCoSimulation failed" in done.stderr
+
+
+@shimmed
+def test_under_quadcosim_env_the_shim_reads_no_record(host3, blocks3, printed_env, tmp_path):
+    """Python already in the process (LD_PRELOAD): the shim only forwards, and a missing record
+    does not matter."""
+    unzipdir, md, vrs = blocks3["RigidBody"]
+    copy = broken_copy(unzipdir, tmp_path / "RigidBody", None, None)
+    settings, outputs = EXPERIMENTS["RigidBody"]
+    done, rows = run_host3(host3, copy, md, vrs, settings, outputs, 50, host_env(printed_env))
+    assert done.returncode == 0, done.stderr
+    assert np.max(np.abs(rows - run_fmpy3(unzipdir, md, vrs, settings, outputs, 50))) <= 1e-12
