@@ -15,8 +15,15 @@ SOURCES = Path(__file__).resolve().parents[2] / "quadcosim" / "interop" / "c_hos
 
 
 def compile_host(source: str, executable: Path) -> Path:
-    """Compile SOURCES/`source` (host.c or host3.c) into `executable` with -Wall -Wextra -Werror;
-    skips the test when there is no C compiler. Returns `executable`."""
+    """Compile a C host with -Wall -Wextra -Werror; skips the test when there is no C compiler.
+
+    Parameters:
+        source: host.c or host3.c, in SOURCES.
+        executable: the program to write.
+
+    Returns:
+        `executable`.
+    """
     compiler = shutil.which("gcc") or shutil.which("cc")
     if compiler is None:
         pytest.skip("no C compiler on PATH")

@@ -94,8 +94,21 @@ def header(model: str, table: Table) -> str:
 
 
 def compile_shim(platform: str, compiler: str, header_dir: Path, library: Path, source: Path = SHIM_C) -> str:
-    """Compile `source` (shim.c with header_dir/shim_model.h, or shim3.c) into `library`; returns the
-    compiler's warnings."""
+    """Compile a shim.
+
+    Parameters:
+        platform: linux64 or win64 (its flags and libraries).
+        compiler: the C compiler for it.
+        header_dir: the folder of shim_model.h (shim.c's; shim3.c needs none).
+        library: the shared library to write.
+        source: shim.c or shim3.c.
+
+    Returns:
+        The compiler's warnings ("" when none).
+
+    Raises:
+        ShimBuildError: it does not compile (the compiler's first error).
+    """
     includes = ("-I", str(Path(fmpy.__file__).parent / "c-code"), "-I", str(header_dir))
     command = [compiler, "-std=c99", "-O2", "-Wall", "-Wextra", *FLAGS[platform], *includes,
                "-o", str(library), str(source), *LIBRARIES[platform]]  # fmt: skip
@@ -131,8 +144,19 @@ def install(fmu: Path, model: str, compilers: Mapping[str, str]) -> None:
 
 
 def install3(fmu: Path, model: str, compiler: str) -> None:
-    """Put shim3.c, compiled by `compiler` (linux64's), in front of pythonfmu3's library of the
-    archive `fmu` (binaries/x86_64-linux/<model>.so; the other platforms' stay; rewritten atomically)."""
+    """Put shim3.c in front of pythonfmu3's Linux library in an FMI 3.0 FMU archive.
+
+    binaries/x86_64-linux/<model>.so becomes <model>_pythonfmu.so and the shim takes its name;
+    the other platforms' libraries stay; resources/ gets the record. Rewritten atomically.
+
+    Parameters:
+        fmu: the archive pythonfmu3 built.
+        model: its modelIdentifier.
+        compiler: linux64's C compiler.
+
+    Raises:
+        ShimBuildError: the shim does not compile, or the archive has no Linux library.
+    """
     with tempfile.TemporaryDirectory(prefix="quadcosim-shim-") as work:
         library = Path(work) / f"{model}.so"
         compile_shim("linux64", compiler, Path(work), library, SHIM3_C)
@@ -140,9 +164,20 @@ def install3(fmu: Path, model: str, compiler: str) -> None:
 
 
 def _put(fmu: Path, model: str, shims: Mapping[str, Path], keep_others: bool) -> None:
-    """Rewrite the archive `fmu` (atomically): in each folder of `shims`, pythonfmu's library
-    <model>.so|.dll becomes <model>_pythonfmu.so|.dll and the shim takes its name; the other
-    binaries stay when `keep_others`, else they go; with a Linux shim, resources/ gets the record."""
+    """Rewrite an FMU archive with shims in front of pythonfmu's libraries (atomically).
+
+    Parameters:
+        fmu: the archive.
+        model: its modelIdentifier.
+        shims: per folder (binaries/<platform>), the compiled shim, named as pythonfmu's library
+            there (<model>.so or .dll), which becomes <model>_pythonfmu.so or .dll.
+        keep_others: keep the other folders' binaries (else they go).
+
+    With a Linux (.so) shim, resources/ gets the record of the Python it loads.
+
+    Raises:
+        ShimBuildError: the archive has no library in one of the folders.
+    """
     partial = fmu.with_name(fmu.name + ".partial")
     with zipfile.ZipFile(fmu) as source, zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as archive:
         shipped = set()
