@@ -1,19 +1,17 @@
 """A C program loads our pythonfmu FMUs with dlopen and steps them: with no environment at all (the
 shim loads the Python the FMU records), and in the environment `quadcosim env` prints.
 
-The host (quadcosim/interop/c_host/host.c) is compiled here by the system C compiler against the FMI 2.0
-headers that fmpy ships; it gets the GUID and the value references from modelDescription.xml.
+The host (quadcosim/interop/c_host/host.c) is compiled here (tests/support/c_hosts.py);
+it gets the GUID and the value references from modelDescription.xml.
 """
 
 import math
 import os
-import shlex
 import shutil
 import subprocess
 import sys
 from pathlib import Path
 
-import fmpy
 import numpy as np
 import pytest
 from fmpy import extract, read_model_description
@@ -23,10 +21,10 @@ from quadcosim.fmus.build import FMUS, ensure_built
 from quadcosim.fmus.shim.python import RECORD, find_libpython, package_dirs
 from quadcosim.fmus.shim.toolchain import compilers
 from quadcosim.interop.container import export_fmu
+from tests.support.c_hosts import compile_host
 
 pytestmark = pytest.mark.peers  # the C host
 
-HOST_SOURCE = Path(__file__).resolve().parents[2] / "quadcosim" / "interop" / "c_host" / "host.c"
 STEP = 0.001
 N_STEPS = 1000
 BODY_OUTPUTS = ("x", "y", "z", "phi", "theta", "psi", "vx", "vy", "vz", "p", "q", "r")
@@ -34,44 +32,7 @@ BODY_OUTPUTS = ("x", "y", "z", "phi", "theta", "psi", "vx", "vy", "vz", "p", "q"
 
 @pytest.fixture(scope="session")
 def host(tmp_path_factory) -> Path:
-    compiler = shutil.which("gcc") or shutil.which("cc")
-    if compiler is None:
-        pytest.skip("no C compiler on PATH")
-    executable = tmp_path_factory.mktemp("c_host") / "host"
-    headers = os.path.join(os.path.dirname(fmpy.__file__), "c-code")
-    subprocess.run(
-        [
-            compiler,
-            "-std=c99",
-            "-D_DEFAULT_SOURCE",
-            "-Wall",
-            "-Wextra",
-            "-Werror",
-            "-I",
-            headers,
-            str(HOST_SOURCE),
-            "-ldl",
-            "-o",
-            str(executable),
-        ],
-        check=True,
-    )
-    return executable
-
-
-@pytest.fixture(scope="session")
-def printed_env() -> dict[str, str]:
-    """The variables `quadcosim env` prints, parsed from its export lines."""
-    command = [sys.executable, "-m", "quadcosim", "env"]  # = quadcosim env
-    out = subprocess.run(command, capture_output=True, text=True, check=True).stdout
-    env = {}
-    for line in out.splitlines():
-        export, assignment = shlex.split(line)
-        assert export == "export"
-        name, _, value = assignment.partition("=")
-        env[name] = value
-    assert {"LD_PRELOAD", "PYTHONPATH"} <= env.keys()
-    return env
+    return compile_host("host.c", tmp_path_factory.mktemp("c_host") / "host")
 
 
 @pytest.fixture(scope="session")
@@ -187,14 +148,6 @@ def unzipped(tmp_path_factory):
         unzipdir = extract(str(fmu), str(tmp_path_factory.mktemp(name)))
         found[name] = unzipdir, md, {v.name: v.valueReference for v in md.modelVariables}
     return found
-
-
-@pytest.fixture
-def bare(tmp_path):
-    """(environment, working folder) of `env -i HOME=<elsewhere>`, run from another empty folder."""
-    (tmp_path / "home").mkdir()
-    (tmp_path / "elsewhere").mkdir()
-    return {"HOME": str(tmp_path / "home")}, tmp_path / "elsewhere"
 
 
 @shimmed
