@@ -201,7 +201,8 @@ def test_archive_holds_binary_sources_and_documentation(fmu, description):
         page = archive.read("documentation/index.html").decode()
         header = archive.read("sources/model.h").decode()
     assert {"modelDescription.xml", "binaries/linux64/PropulsionNative.so", "sources/propulsion.c",
-            "sources/fmu.c", "sources/fmu.h", "sources/model.h", "documentation/index.html"} <= names
+            "sources/core.c", "sources/fmi2.c", "sources/fmu.h", "sources/model.h",
+            "documentation/index.html"} <= names
     for v in description.modelVariables:
         assert f"<td>{v.name}</td>" in page
         if v.unit:

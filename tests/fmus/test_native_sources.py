@@ -51,7 +51,7 @@ def test_the_extracted_sources_alone_compile_and_run_as_the_shipped_binary(nativ
     fmu = natives[name]
     md = fmpy.read_model_description(str(fmu))
     listed = [f for c in md.buildConfigurations for s in c.sourceFileSets for f in s.sourceFiles]
-    assert sorted(listed) == sorted(["fmu.c", MODELS[name].c_source.name])
+    assert sorted(listed) == sorted(["core.c", "fmi2.c", MODELS[name].c_source.name])
     unzipped = Path(fmpy.extract(str(fmu), unzipdir=str(tmp_path / "from-sources")))
     library = unzipped / "binaries" / fmpy.platform / f"{name}{fmpy.sharedLibraryExtension}"
     library.unlink()

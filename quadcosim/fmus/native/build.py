@@ -4,9 +4,10 @@ PropulsionNative, RigidBodyNative and ControllerNative (`MODELS`). Each is gener
 interface table of its pythonfmu block (quadcosim/fmus/interface/, defaults from
 quadcosim/components/), which gives everything the FMU declares: modelDescription.xml, the C
 header model.h (value references, kinds, names, start values, checks, derivative orders, GUID, the
-model's constants) and documentation/index.html. The FMI functions are one C file for all three
-(fmu.c, fmu.h); each model's physics is its own (propulsion.c, rigid_body.c, controller.c),
-following quadcosim/components/ operation for operation.
+model's constants) and documentation/index.html. The FMI functions are shared by all three: the
+version-neutral core (core.c, fmu.h) under a thin FMI 2.0 front end (fmi2.c); each model's physics
+is its own (propulsion.c, rigid_body.c, controller.c), following quadcosim/components/ operation
+for operation.
 Value references number the table's variables Reals first, then Integers, Booleans, Strings, each
 row's variables consecutive: a row `speed{j}` is the C group VR_SPEED, its k-th variable (0-based)
 VR_SPEED + k. The table's derivative orders give canInterpolateInputs and maxOutputDerivativeOrder.
@@ -53,7 +54,8 @@ from quadcosim.fmus.interface.table import Interface, Row, Variable
 from quadcosim.fmus.interface.units import UNITS
 
 HERE = Path(__file__).resolve().parent
-GLUE = (HERE / "fmu.c", HERE / "fmu.h")  # the FMI functions, shared by every model
+#: The FMI glue, shared by every model: the version-neutral core and the FMI 2.0 front end.
+GLUE = (HERE / "core.c", HERE / "fmi2.c", HERE / "fmu.h")
 HEADER_NAME = "model.h"
 #: The FMI 2.0 headers (fmpy's copy of the standard's), shipped in sources/ so that the sources
 #: compile alone: a source FMU.
@@ -298,7 +300,7 @@ def model_description(model: NativeModel, table: tuple[Variable, ...], guid: str
         "providesDirectionalDerivative": "false",
     })
     files = ET.SubElement(cosim, "SourceFiles")
-    for name in (GLUE[0].name, model.c_source.name):
+    for name in _c_files(model):
         ET.SubElement(files, "File", {"name": name})
     units = ET.SubElement(root, "UnitDefinitions")
     for name in sorted({variable.unit for variable in table} - {None}):
@@ -500,6 +502,11 @@ def documentation(model: NativeModel, table: tuple[Variable, ...]) -> str:
 """
 
 
+def _c_files(model: NativeModel) -> tuple[str, ...]:
+    """The names of the C files compiled into the FMU (in sources/)."""
+    return (*(path.name for path in GLUE if path.suffix == ".c"), model.c_source.name)
+
+
 def _c_sources(model: NativeModel) -> dict[str, str]:
     """The C files of the FMU's sources/ by name but model.h: the FMI headers, the glue, the physics."""
     return {path.name: path.read_text(encoding="utf-8") for path in (*FMI_HEADERS, *GLUE, model.c_source)}
@@ -525,7 +532,7 @@ def _compile(model: NativeModel, source_dir: Path, library: Path) -> None:
         "-ffp-contract=off",
         "-fvisibility=hidden",  # export the fmi2 functions only
         "-I", str(source_dir), "-o", str(library),
-        str(source_dir / GLUE[0].name), str(source_dir / model.c_source.name), "-lm",
+        *(str(source_dir / name) for name in _c_files(model)), "-lm",
     ]
     library.parent.mkdir(parents=True)
     result = subprocess.run(command, capture_output=True, text=True)

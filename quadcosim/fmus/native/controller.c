@@ -15,7 +15,7 @@
  * Every function follows its namesake in quadcosim/components/controller.py (and the slave
  * quadcosim/fmus/slaves/controller.py) operation for operation, in the same order.
  *
- * The FMI functions are fmu.c's, from the variable table build.py writes into model.h.
+ * The FMI functions are core.c's, from the variable table build.py writes into model.h.
  */
 
 #include "fmu.h"

@@ -17,7 +17,7 @@
  * Output derivatives: fmi2GetRealOutputDerivatives (order 1) gives w' = -a w + K clamp(V) at the
  * current time, from the current inputs and the model the next step starts with.
  *
- * The FMI functions are fmu.c's, from the variable table build.py writes into model.h (value
+ * The FMI functions are core.c's, from the variable table build.py writes into model.h (value
  * references VR_*, names, start values, checks, the Rule enum, GUID); this file is the physics.
  */
 

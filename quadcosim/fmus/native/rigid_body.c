@@ -15,7 +15,7 @@
  * quadcosim/fmus/slaves/rigid_body.py) operation for operation, in the same order; compiled
  * without fused multiply-add, both give the same doubles.
  *
- * The FMI functions are fmu.c's, from the variable table build.py writes into model.h.
+ * The FMI functions are core.c's, from the variable table build.py writes into model.h.
  */
 
 #include <math.h>
