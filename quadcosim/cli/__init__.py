@@ -90,7 +90,7 @@ def build_parser() -> Parser:
         "--fmi", type=int, choices=(2, 3), default=2, help="FMI version of the three FMUs (default: 2)"
     )
     build.add_argument(
-        "--native", action="store_true", help="also build the native C twins of the three (FMI 2.0 only)"
+        "--native", action="store_true", help="also build the native C twins of the three (same FMI version)"
     )
     export = sub.add_parser("export-ssp", help="write a system, or a scenario on it, as an SSP 1.0 archive")
     export.add_argument("file", metavar="FILE.ssp", help="the archive to write")

@@ -12,8 +12,6 @@ from .options import pair, replacements
 def cmd_build(args) -> int:
     from ..fmus.build import build, ensure_built
 
-    if args.native and args.fmi == 3:
-        raise UserError("--native: the native FMUs are FMI 2.0 FMUs; build them without --fmi 3")
     paths = build(args.out, force=True, fmi=args.fmi) if args.out else ensure_built(fmi=args.fmi)
     for name, path in paths.items():
         print(f"{name:12s} {path}")
@@ -22,7 +20,7 @@ def cmd_build(args) -> int:
 
         try:
             for name in MODELS:
-                print(f"{name:16s} {build_native(args.out, name)}")
+                print(f"{name:16s} {build_native(args.out, name, args.fmi)}")
         except NativeBuildError as error:
             raise UserError(f"--native: {error}") from None
     return 0

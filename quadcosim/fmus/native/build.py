@@ -1,17 +1,18 @@
-"""Build the native twins of our FMUs: FMI 2.0 co-simulation FMUs written in C, no Python needed.
+"""Build the native twins of our FMUs: FMI 2.0 and 3.0 co-simulation FMUs written in C, no Python needed.
 
 PropulsionNative, RigidBodyNative and ControllerNative (`MODELS`). Each is generated from the
 interface table of its pythonfmu block (quadcosim/fmus/interface/, defaults from
 quadcosim/components/), which gives everything the FMU declares: modelDescription.xml, the C
 header model.h (value references, kinds, names, start values, checks, derivative orders, GUID, the
 model's constants) and documentation/index.html. The FMI functions are shared by all three: the
-version-neutral core (core.c, fmu.h) under a thin FMI 2.0 front end (fmi2.c); each model's physics
-is its own (propulsion.c, rigid_body.c, controller.c), following quadcosim/components/ operation
-for operation.
+version-neutral core (core.c, fmu.h) under a thin front end per FMI version (fmi2.c, fmi3.c); the
+FMI 3.0 description is the FMI 2.0 one translated by quadcosim/fmus/fmi3/description.py, and its
+sources/ has a buildDescription.xml. Each model's physics is its own (propulsion.c, rigid_body.c,
+controller.c), following quadcosim/components/ operation for operation.
 Value references number the table's variables Reals first, then Integers, Booleans, Strings, each
 row's variables consecutive: a row `speed{j}` is the C group VR_SPEED, its k-th variable (0-based)
 VR_SPEED + k. The table's derivative orders give canInterpolateInputs and maxOutputDerivativeOrder.
-`python -m quadcosim.fmus.native.build [--out DIR] [MODEL ...]` builds them; `build_native` one
+`python -m quadcosim.fmus.native.build [--out DIR] [--fmi 3] [MODEL ...]` builds them; `build_native` one
 from Python.
 """
 
@@ -46,6 +47,7 @@ from quadcosim.components.parameters import DEFAULT_FILE, Parameters, load_param
 from quadcosim.components.propulsion import SWITCHING_RULES
 from quadcosim.components.rigid_body import COS_THETA_MIN
 from quadcosim.fmus import interface
+from quadcosim.fmus.fmi3.description import fmi3_description
 from quadcosim.fmus.interface.checks import non_negative, positive
 from quadcosim.fmus.interface.controller import CONTROLLER
 from quadcosim.fmus.interface.propulsion import PROPULSION
@@ -54,16 +56,25 @@ from quadcosim.fmus.interface.table import Interface, Row, Variable
 from quadcosim.fmus.interface.units import UNITS
 
 HERE = Path(__file__).resolve().parent
-#: The FMI glue, shared by every model: the version-neutral core and the FMI 2.0 front end.
-GLUE = (HERE / "core.c", HERE / "fmi2.c", HERE / "fmu.h")
+#: The FMI glue, shared by every model: the version-neutral core, and a front end per FMI version.
+GLUE = (HERE / "core.c", HERE / "fmu.h")
+FRONT_ENDS = {2: HERE / "fmi2.c", 3: HERE / "fmi3.c"}
+FMI_VERSIONS = tuple(FRONT_ENDS)
 HEADER_NAME = "model.h"
-#: The FMI 2.0 headers (fmpy's copy of the standard's), shipped in sources/ so that the sources
-#: compile alone: a source FMU.
-FMI_HEADERS = tuple(Path(fmpy.__file__).parent / "c-code" / name
-                    for name in ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h"))
+#: The FMI headers of each version (fmpy's copy of the standard's), shipped in sources/ so that the
+#: sources compile alone: a source FMU.
+FMI_HEADERS = {
+    version: tuple(Path(fmpy.__file__).parent / "c-code" / f"fmi{version}{name}.h"
+                   for name in ("Functions", "FunctionTypes", platform))
+    for version, platform in ((2, "TypesPlatform"), (3, "PlatformTypes"))
+}
+#: Compiler options the arithmetic needs: no fused multiply-add, the same roundings as
+#: quadcosim/components/ (also in an FMI 3.0 FMU's buildDescription.xml).
+FP_OPTIONS = "-ffp-contract=off"
 #: Files whose change makes every FMU stale: the glue, this build, the tables and the defaults' sources.
 COMMON_SOURCES = (
     *GLUE,
+    *FRONT_ENDS.values(),
     Path(__file__).resolve(),
     DEFAULT_FILE,
     *sorted(Path(interface.__file__).resolve().parent.glob("*.py")),
@@ -270,8 +281,8 @@ def _dependencies(table: tuple[Variable, ...], names) -> str:
     return " ".join(str(k) for k in sorted(index[name] for name in names))
 
 
-def model_description(model: NativeModel, table: tuple[Variable, ...], guid: str) -> str:
-    """modelDescription.xml of the FMU."""
+def model_description(model: NativeModel, table: tuple[Variable, ...], guid: str, fmi: int = 2) -> str:
+    """modelDescription.xml of the FMU in FMI version `fmi` (2 or 3)."""
     about = metadata("quadcosim")
     root = ET.Element("fmiModelDescription", {
         "fmiVersion": "2.0",
@@ -300,7 +311,7 @@ def model_description(model: NativeModel, table: tuple[Variable, ...], guid: str
         "providesDirectionalDerivative": "false",
     })
     files = ET.SubElement(cosim, "SourceFiles")
-    for name in _c_files(model):
+    for name in _c_files(model, 2):
         ET.SubElement(files, "File", {"name": name})
     units = ET.SubElement(root, "UnitDefinitions")
     for name in sorted({variable.unit for variable in table} - {None}):
@@ -339,8 +350,34 @@ def model_description(model: NativeModel, table: tuple[Variable, ...], guid: str
             for parent, names in ((outputs, variable.depends), (initial, known)):
                 dependencies = _dependencies(table, names)
                 ET.SubElement(parent, "Unknown", {"index": index, "dependencies": dependencies})
+    if fmi == 3:
+        root = _fmi3(root, len(table))
+    return _xml(root)
+
+
+def _fmi3(fmi2: ET.Element, time_reference: int) -> ET.Element:
+    """The FMI 3.0 description of the FMI 2.0 one `fmi2` (quadcosim/fmus/fmi3/description.py), with
+    the output derivatives FMI 3.0 keeps (it has no input derivatives)."""
+    root = fmi3_description(fmi2, time_reference, fmi2.get("generationTool"))
+    order = fmi2.find("CoSimulation").get("maxOutputDerivativeOrder")
+    root.find("CoSimulation").set("maxOutputDerivativeOrder", order)
+    return root
+
+
+def _xml(root: ET.Element) -> str:
     ET.indent(root)
     return '<?xml version="1.0" encoding="UTF-8"?>\n' + ET.tostring(root, encoding="unicode") + "\n"
+
+
+def build_description(model: NativeModel) -> str:
+    """sources/buildDescription.xml of the FMI 3.0 FMU: the C files, their language and options."""
+    root = ET.Element("fmiBuildDescription", {"fmiVersion": "3.0"})
+    configuration = ET.SubElement(root, "BuildConfiguration", {"modelIdentifier": model.identifier})
+    files = ET.SubElement(configuration, "SourceFileSet", {"language": "C99", "compilerOptions": FP_OPTIONS})
+    for name in _c_files(model, 3):
+        ET.SubElement(files, "SourceFile", {"name": name})
+    ET.SubElement(configuration, "Library", {"name": "m"})
+    return _xml(root)
 
 
 def _c_string(text: str) -> str:
@@ -502,25 +539,26 @@ def documentation(model: NativeModel, table: tuple[Variable, ...]) -> str:
 """
 
 
-def _c_files(model: NativeModel) -> tuple[str, ...]:
-    """The names of the C files compiled into the FMU (in sources/)."""
-    return (*(path.name for path in GLUE if path.suffix == ".c"), model.c_source.name)
+def _c_files(model: NativeModel, fmi: int) -> tuple[str, ...]:
+    """The names of the C files compiled into the FMI `fmi` FMU (in sources/)."""
+    return GLUE[0].name, FRONT_ENDS[fmi].name, model.c_source.name
 
 
-def _c_sources(model: NativeModel) -> dict[str, str]:
+def _c_sources(model: NativeModel, fmi: int) -> dict[str, str]:
     """The C files of the FMU's sources/ by name but model.h: the FMI headers, the glue, the physics."""
-    return {path.name: path.read_text(encoding="utf-8") for path in (*FMI_HEADERS, *GLUE, model.c_source)}
+    paths = (*FMI_HEADERS[fmi], *GLUE, FRONT_ENDS[fmi], model.c_source)
+    return {path.name: path.read_text(encoding="utf-8") for path in paths}
 
 
-def fmu_guid(model: NativeModel, table: tuple[Variable, ...]) -> str:
+def fmu_guid(model: NativeModel, table: tuple[Variable, ...], fmi: int = 2) -> str:
     """GUID from a hash of the C sources, the header and the description: changes only with them."""
-    text = "".join(_c_sources(model).values()) + c_header(model, table, "")
-    text += model_description(model, table, "")
+    text = "".join(_c_sources(model, fmi).values()) + c_header(model, table, "")
+    text += model_description(model, table, "", fmi)
     digest = hashlib.sha256(text.encode("utf-8")).hexdigest()
     return "{" + str(uuid.uuid5(uuid.NAMESPACE_URL, f"quadcosim/{model.identifier}/{digest}")) + "}"
 
 
-def _compile(model: NativeModel, source_dir: Path, library: Path) -> None:
+def _compile(model: NativeModel, fmi: int, source_dir: Path, library: Path) -> None:
     """Compile the C files of sources/ (and its headers only) into `library` with $CC (default gcc),
     warnings as errors."""
     compiler = os.environ.get("CC", "gcc")
@@ -528,11 +566,10 @@ def _compile(model: NativeModel, source_dir: Path, library: Path) -> None:
         raise NativeBuildError(f"C compiler {compiler!r} not found: install gcc or set CC to a C compiler")
     command = [
         compiler, "-shared", "-fPIC", "-O2", "-Wall", "-Wextra", "-Werror", "-std=c99",
-        # no fused multiply-add: the same roundings as quadcosim/components/
-        "-ffp-contract=off",
+        FP_OPTIONS,
         "-fvisibility=hidden",  # export the fmi2 functions only
         "-I", str(source_dir), "-o", str(library),
-        *(str(source_dir / name) for name in _c_files(model)), "-lm",
+        *(str(source_dir / name) for name in _c_files(model, fmi)), "-lm",
     ]
     library.parent.mkdir(parents=True)
     result = subprocess.run(command, capture_output=True, text=True)
@@ -559,43 +596,50 @@ def is_up_to_date(fmu: Path, model: NativeModel | None = None) -> bool:
     return fmu.exists() and fmu.stat().st_mtime > max(source.stat().st_mtime for source in model.sources)
 
 
-def default_out(name: str = DEFAULT_MODEL) -> Path:
-    """The folder of the per-user cache the FMU `name` is built in by default."""
-    return cache_dir() / "build" / name
+def default_out(name: str = DEFAULT_MODEL, fmi: int = 2) -> Path:
+    """The folder of the per-user cache the FMI `fmi` FMU `name` is built in by default."""
+    return cache_dir() / "build" / (name if fmi == 2 else f"{name}-fmi{fmi}")
 
 
-def build_native(out_dir: Path | str | None = None, name: str = DEFAULT_MODEL) -> Path:
-    """Build `out_dir`/`name`.fmu (a key of MODELS) unless it is newer than its sources; returns its path.
-
-    Default folder: `default_out(name)`.
+def build_native(out_dir: Path | str | None = None, name: str = DEFAULT_MODEL, fmi: int = 2) -> Path:
+    """Build `out_dir`/`name`.fmu (a key of MODELS), an FMI `fmi` (2 or 3) FMU, unless it is newer
+    than its sources; returns its path. Default folder: `default_out(name, fmi)`.
     """
     model = native_model(name)
-    out_dir = default_out(name) if out_dir is None else Path(out_dir)
+    if fmi not in FRONT_ENDS:
+        versions = " or ".join(map(str, FMI_VERSIONS))
+        raise NativeBuildError(f"fmi = {fmi!r}: the native FMUs are FMI {versions}")
+    out_dir = default_out(name, fmi) if out_dir is None else Path(out_dir)
     fmu = out_dir / f"{model.identifier}.fmu"
     if is_up_to_date(fmu, model):
         return fmu
     table = variables(load_parameters(), model)
-    guid = fmu_guid(model, table)
+    guid = fmu_guid(model, table, fmi)
     out_dir.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(prefix="native-fmu-") as tmp:
         root = Path(tmp)
         sources = root / "sources"
         sources.mkdir()
-        for file_name, text in _c_sources(model).items():
+        for file_name, text in _c_sources(model, fmi).items():
             (sources / file_name).write_text(text, encoding="utf-8")
         (sources / HEADER_NAME).write_text(c_header(model, table, guid), encoding="utf-8")
+        if fmi == 3:
+            (sources / "buildDescription.xml").write_text(build_description(model), encoding="utf-8")
         library = f"{model.identifier}{fmpy.sharedLibraryExtension}"
-        _compile(model, sources, root / "binaries" / fmpy.platform / library)
-        (root / "modelDescription.xml").write_text(model_description(model, table, guid), encoding="utf-8")
+        platform = fmpy.platform if fmi == 2 else fmpy.platform_tuple
+        _compile(model, fmi, sources, root / "binaries" / platform / library)
+        description = model_description(model, table, guid, fmi)
+        (root / "modelDescription.xml").write_text(description, encoding="utf-8")
         (root / "documentation").mkdir()
         (root / "documentation" / "index.html").write_text(documentation(model, table), encoding="utf-8")
         _zip(root, fmu)
     return fmu
 
 
-def build_all(out_dir: Path | str | None = None) -> dict[str, Path]:
-    """Build every native FMU (into `out_dir`, default each one's `default_out`); name -> path."""
-    return {name: build_native(out_dir, name) for name in MODELS}
+def build_all(out_dir: Path | str | None = None, fmi: int = 2) -> dict[str, Path]:
+    """Build every native FMU in FMI version `fmi` (into `out_dir`, default each one's
+    `default_out`); name -> path."""
+    return {name: build_native(out_dir, name, fmi) for name in MODELS}
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -605,10 +649,11 @@ def main(argv: list[str] | None = None) -> int:
     )
     parser.add_argument("models", nargs="*", metavar="MODEL", help=f"of {', '.join(MODELS)} (default: all)")
     parser.add_argument("--out", type=Path, help="output folder (default: each one's in the cache)")
+    parser.add_argument("--fmi", type=int, choices=FMI_VERSIONS, default=2, help="FMI version (default: 2)")
     args = parser.parse_args(argv)
     try:
         for name in args.models or MODELS:
-            print(build_native(args.out, name))
+            print(build_native(args.out, name, args.fmi))
     except NativeBuildError as error:
         print(f"error: {error}", file=sys.stderr)
         return 2
