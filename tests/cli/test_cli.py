@@ -6,6 +6,7 @@ import json
 import subprocess
 import sys
 
+import fmpy
 import numpy as np
 import pytest
 
@@ -286,6 +287,14 @@ def test_build_writes_the_three_fmus(tmp_path, capsys):
         "PropulsionNative.fmu",
         "RigidBodyNative.fmu",
     ]
+
+
+@pytest.mark.slow
+def test_build_native_with_fmi_3_writes_the_fmi3_twins(tmp_path):
+    assert main(["build", "--out", str(tmp_path), "--native", "--fmi", "3"]) == 0
+    natives = sorted(tmp_path.glob("*Native.fmu"))
+    assert [p.stem for p in natives] == ["ControllerNative", "PropulsionNative", "RigidBodyNative"]
+    assert {fmpy.read_model_description(str(p)).fmiVersion for p in natives} == {"3.0"}
 
 
 @pytest.mark.slow
