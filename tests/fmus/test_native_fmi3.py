@@ -194,6 +194,7 @@ def test_the_state_round_trips_through_get_set_and_serialization(fmi3):
         fmu.time = 0.01
         fmu.step(0.01)
         assert fmu.get("x", "phi", "vz") == expected
+        assert fmu.get("time", "x") == [0.02, expected[0]]  # the independent variable reads the clock
         other = bytes([saved[0] ^ 0xFF]) + bytes(saved[1:])  # the tag of another build: refused
         with pytest.raises(FMICallException):
             fmu.fmu.deserializeFMUState(other)

@@ -166,16 +166,27 @@ fmi3Status fmi3Reset(fmi3Instance instance) { return (fmi3Status)core_reset_call
 
 /* ------------------------------------------------------------------ getting and setting */
 
+/* The independent variable `time` FMI 3.0 requires: read-only, after the table's value references
+   (build.py gives it this one in the modelDescription). */
+#define VR_TIME N_VARIABLES
+
 fmi3Status fmi3GetFloat64(fmi3Instance instance, const fmi3ValueReference valueReferences[],
                           size_t nValueReferences, fmi3Float64 values[], size_t nValues)
 {
     Instance *inst = instance;
     size_t k;
     if (!scalars(instance, "fmi3GetFloat64", nValueReferences, nValues)
-        || !core_check_get(inst, "fmi3GetFloat64", valueReferences, nValueReferences, values, REALS)) {
+        || !core_check_get(inst, "fmi3GetFloat64", valueReferences, 0, values, REALS)) { /* the state */
         return fmi3Error;
     }
-    for (k = 0; k < nValueReferences; k++) values[k] = inst->data.real[valueReferences[k]];
+    for (k = 0; k < nValueReferences; k++) { /* each, as `time` is not one of the core's Reals */
+        const fmi3ValueReference *vr = valueReferences != NULL ? valueReferences + k : NULL;
+        int time = vr != NULL && values != NULL && *vr == VR_TIME;
+        if (!time && !core_check_get(inst, "fmi3GetFloat64", vr, 1, values, REALS)) return fmi3Error;
+    }
+    for (k = 0; k < nValueReferences; k++) {
+        values[k] = valueReferences[k] == VR_TIME ? inst->data.time : inst->data.real[valueReferences[k]];
+    }
     return fmi3OK;
 }
 
