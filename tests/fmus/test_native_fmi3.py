@@ -2,7 +2,8 @@
 API (quadcosim/fmus/native/fmi3.c), so every output and output derivative is the same bit for bit
 on random parameters, initial states and inputs, and so is the closed loop of the three over the
 hover recovery. Besides: the capabilities and errors of FMI 3.0, fmpy's validation, `fmutool
--check`, and each FMU's sources/ compiled alone from its buildDescription.xml."""
+-check`, each FMU's sources/ compiled alone from its buildDescription.xml, and valgrind over their
+whole lives."""
 
 from __future__ import annotations
 
@@ -281,3 +282,26 @@ def test_the_sources_alone_compile_from_their_build_description_and_run_as_the_b
     assert shipped.dtype.names == compiled.dtype.names and len(shipped) == 51
     for column in shipped.dtype.names:
         assert shipped[column].tobytes() == compiled[column].tobytes(), column
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(not (shutil.which("valgrind") and shutil.which("gcc")), reason="needs valgrind, gcc")
+def test_valgrind_finds_no_error_over_whole_lives_several_times_in_one_process(fmi3, tmp_path):
+    """tests/support/native_host3.c: instantiate, a refused value, steps, a state saved, restored,
+    serialized, deserialized and freed, free, dlclose; three rounds of the three FMUs."""
+    host = tmp_path / "native_host3"
+    headers = Path(fmpy.__file__).parent / "c-code"
+    source = Path(__file__).parents[1] / "support" / "native_host3.c"
+    done = subprocess.run(["gcc", "-Wall", "-Werror", "-std=c99", "-g", "-I", str(headers), "-o", str(host),
+                           str(source), "-ldl", "-lm"], capture_output=True, text=True)  # fmt: skip
+    assert done.returncode == 0, done.stderr
+    arguments = []
+    for name, fmu in fmi3.items():
+        unzipped = Path(fmpy.extract(str(fmu), unzipdir=str(tmp_path / name)))
+        library = unzipped / "binaries" / fmpy.platform_tuple / f"{name}{fmpy.sharedLibraryExtension}"
+        arguments += [str(library), fmpy.read_model_description(str(fmu)).guid]
+    command = ["valgrind", "--error-exitcode=99", "--leak-check=full",
+               "--errors-for-leak-kinds=definite,indirect,possible", str(host), "3", *arguments]  # fmt: skip
+    result = subprocess.run(command, capture_output=True, text=True)
+    assert result.returncode == 0, result.stderr[-3000:]
+    assert "ERROR SUMMARY: 0 errors" in result.stderr, result.stderr[-3000:]
