@@ -285,6 +285,7 @@ def test_the_sources_alone_compile_from_their_build_description_and_run_as_the_b
 
 
 @pytest.mark.slow
+@pytest.mark.peers
 @pytest.mark.skipif(not (shutil.which("valgrind") and shutil.which("gcc")), reason="needs valgrind, gcc")
 def test_valgrind_finds_no_error_over_whole_lives_several_times_in_one_process(fmi3, tmp_path):
     """tests/support/native_host3.c: instantiate, a refused value, steps, a state saved, restored,
