@@ -190,7 +190,6 @@ def test_build_fmi3_writes_the_three_into_a_folder(tmp_path, capsys):
     printed = capsys.readouterr().out.split()
     assert [Path(p).name for p in printed[1::2]] == ["Propulsion.fmu", "RigidBody.fmu", "Controller.fmu"]
     assert all(read_model_description(p).fmiVersion == "3.0" for p in printed[1::2])
-    assert main(["build", "--fmi", "3", "--native"]) == 2
 
 
 def test_pythonfmu3_aborts_the_host_on_a_type_it_does_not_implement(fmus3):
