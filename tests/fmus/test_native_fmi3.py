@@ -26,7 +26,7 @@ from quadcosim.fmus.interface.checks import non_negative, positive
 from quadcosim.fmus.native.build import MODELS, build_all, variables
 from tests.support.fmus_host import Instance
 from tests.support.fmus_host3 import ERROR, OK, Instance3
-from tests.support.twins import NativeFmu, differences
+from tests.support.twins import NativeFmu, differences, valgrind_native_host
 
 PARAMS = load_parameters()
 TABLES = {name: variables(PARAMS, model) for name, model in MODELS.items()}
@@ -290,19 +290,4 @@ def test_the_sources_alone_compile_from_their_build_description_and_run_as_the_b
 def test_valgrind_finds_no_error_over_whole_lives_several_times_in_one_process(fmi3, tmp_path):
     """tests/support/native_host3.c: instantiate, a refused value, steps, a state saved, restored,
     serialized, deserialized and freed, free, dlclose; three rounds of the three FMUs."""
-    host = tmp_path / "native_host3"
-    headers = Path(fmpy.__file__).parent / "c-code"
-    source = Path(__file__).parents[1] / "support" / "native_host3.c"
-    done = subprocess.run(["gcc", "-Wall", "-Werror", "-std=c99", "-g", "-I", str(headers), "-o", str(host),
-                           str(source), "-ldl", "-lm"], capture_output=True, text=True)  # fmt: skip
-    assert done.returncode == 0, done.stderr
-    arguments = []
-    for name, fmu in fmi3.items():
-        unzipped = Path(fmpy.extract(str(fmu), unzipdir=str(tmp_path / name)))
-        library = unzipped / "binaries" / fmpy.platform_tuple / f"{name}{fmpy.sharedLibraryExtension}"
-        arguments += [str(library), fmpy.read_model_description(str(fmu)).guid]
-    command = ["valgrind", "--error-exitcode=99", "--leak-check=full",
-               "--errors-for-leak-kinds=definite,indirect,possible", str(host), "3", *arguments]  # fmt: skip
-    result = subprocess.run(command, capture_output=True, text=True)
-    assert result.returncode == 0, result.stderr[-3000:]
-    assert "ERROR SUMMARY: 0 errors" in result.stderr, result.stderr[-3000:]
+    valgrind_native_host("native_host3.c", fmi3, fmpy.platform_tuple, tmp_path)

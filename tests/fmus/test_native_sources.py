@@ -15,6 +15,7 @@ import pytest
 from fmpy.validation import validate_fmu
 
 from quadcosim.fmus.native.build import MODELS, build_all
+from tests.support.twins import valgrind_native_host
 
 pytestmark = [pytest.mark.slow, pytest.mark.peers]  # compiles sources, runs fmutool and valgrind
 
@@ -71,19 +72,4 @@ def test_the_extracted_sources_alone_compile_and_run_as_the_shipped_binary(nativ
 def test_valgrind_finds_no_error_over_whole_lives_several_times_in_one_process(natives, tmp_path):
     """tests/support/native_host.c: instantiate, a refused value, steps under a rate, a state saved,
     restored, serialized, deserialized and freed, free, dlclose; three rounds of the three FMUs."""
-    host = tmp_path / "native_host"
-    headers = Path(fmpy.__file__).parent / "c-code"
-    source = Path(__file__).parents[1] / "support" / "native_host.c"
-    done = subprocess.run(["gcc", "-Wall", "-Werror", "-std=c99", "-g", "-I", str(headers), "-o", str(host),
-                           str(source), "-ldl", "-lm"], capture_output=True, text=True)  # fmt: skip
-    assert done.returncode == 0, done.stderr
-    arguments = []
-    for name, fmu in natives.items():
-        unzipped = Path(fmpy.extract(str(fmu), unzipdir=str(tmp_path / name)))
-        library = unzipped / "binaries" / fmpy.platform / f"{name}{fmpy.sharedLibraryExtension}"
-        arguments += [str(library), fmpy.read_model_description(str(fmu)).guid]
-    command = ["valgrind", "--error-exitcode=99", "--leak-check=full",
-               "--errors-for-leak-kinds=definite,indirect,possible", str(host), "3", *arguments]  # fmt: skip
-    result = subprocess.run(command, capture_output=True, text=True)
-    assert result.returncode == 0, result.stderr[-3000:]
-    assert "ERROR SUMMARY: 0 errors" in result.stderr, result.stderr[-3000:]
+    valgrind_native_host("native_host.c", natives, fmpy.platform, tmp_path)

@@ -4,9 +4,11 @@ the same calls to both, and every output and output derivative of each (tests/fm
 from __future__ import annotations
 
 import math
+import subprocess
 import sys
 from pathlib import Path
 
+import fmpy
 import pytest
 from fmpy.fmi1 import FMICallException
 
@@ -108,3 +110,31 @@ def refuses_as_python(slave_class, fmu, name: str, value, rule: str, watched: tu
         assert native.step(0.01) == OK
     finally:
         native.free()
+
+
+def valgrind_native_host(host_source: str, fmus: dict[str, Path], platform: str, folder: Path) -> None:
+    """A C host of tests/support/ (native_host.c, native_host3.c) run under valgrind over three rounds
+    of the whole lives of `fmus` (name -> FMU) in one process: no error, no leak.
+
+    Parameters:
+        host_source: the host's file name in tests/support/.
+        fmus: the native FMUs, by model identifier.
+        platform: the binaries/ folder of their libraries (fmpy.platform, fmpy.platform_tuple).
+        folder: where the host is compiled and the FMUs extracted.
+    """
+    host = folder / Path(host_source).stem
+    headers = Path(fmpy.__file__).parent / "c-code"
+    source = Path(__file__).with_name(host_source)
+    done = subprocess.run(["gcc", "-Wall", "-Werror", "-std=c99", "-g", "-I", str(headers), "-o", str(host),
+                           str(source), "-ldl", "-lm"], capture_output=True, text=True)  # fmt: skip
+    assert done.returncode == 0, done.stderr
+    arguments = []
+    for name, fmu in fmus.items():
+        unzipped = Path(fmpy.extract(str(fmu), unzipdir=str(folder / name)))
+        library = unzipped / "binaries" / platform / f"{name}{fmpy.sharedLibraryExtension}"
+        arguments += [str(library), fmpy.read_model_description(str(fmu)).guid]
+    command = ["valgrind", "--error-exitcode=99", "--leak-check=full",
+               "--errors-for-leak-kinds=definite,indirect,possible", str(host), "3", *arguments]  # fmt: skip
+    result = subprocess.run(command, capture_output=True, text=True)
+    assert result.returncode == 0, result.stderr[-3000:]
+    assert "ERROR SUMMARY: 0 errors" in result.stderr, result.stderr[-3000:]
