@@ -21,7 +21,7 @@ from quadcosim.fmus.build import FMUS, ensure_built
 from quadcosim.fmus.shim.python import RECORD, find_libpython, package_dirs
 from quadcosim.fmus.shim.toolchain import compilers
 from quadcosim.interop.container import export_fmu
-from tests.support.c_hosts import compile_host
+from tests.support.c_hosts import compile_host, says_the_record_is_broken
 
 pytestmark = pytest.mark.peers  # the C host
 
@@ -238,12 +238,7 @@ def test_a_recorded_python_gone_or_changed_fails_at_instantiate_with_one_message
     copy = broken_copy(unzipdir, tmp_path / "RigidBody", key, value)
     env, cwd = bare
     done, _ = run_host(host, copy, md, vrs, {}, ("z",), env, cwd=cwd)
-    assert done.returncode == 1, done.stderr  # not a signal
-    messages = [line for line in done.stderr.splitlines() if line.startswith("[instance]")]
-    assert len(messages) == 1, done.stderr
-    assert messages[0].startswith("[instance] Error logStatusError: fmi2Instantiate: ")
-    assert named in messages[0] and "`quadcosim build`" in messages[0]
-    assert "host: fmi2Instantiate failed" in done.stderr
+    says_the_record_is_broken(done, "fmi2Instantiate", named)
 
 
 @shimmed

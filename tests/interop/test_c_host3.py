@@ -19,7 +19,7 @@ from quadcosim.fmus.build import FMUS3, ensure_built
 from quadcosim.fmus.shim.toolchain import compilers
 from tests.interop.test_c_host import EXPERIMENTS, broken_copy, host_env
 from tests.support import c_fmus3
-from tests.support.c_hosts import compile_host
+from tests.support.c_hosts import compile_host, says_the_record_is_broken
 
 pytestmark = pytest.mark.peers  # the C host
 
@@ -170,12 +170,7 @@ def test_a_broken_record_fails_fmi3_instantiate_with_one_message(
     copy = broken_copy(unzipdir, tmp_path / "RigidBody", key, value)
     env, cwd = bare
     done, _ = run_host3(host3, copy, md, vrs, {}, ("z",), 1, env, cwd)
-    assert done.returncode == 1, done.stderr  # not a signal
-    messages = [line for line in done.stderr.splitlines() if line.startswith("[instance]")]
-    assert len(messages) == 1, done.stderr
-    assert messages[0].startswith("[instance] Error logStatusError: fmi3InstantiateCoSimulation: ")
-    assert named in messages[0] and "`quadcosim build`" in messages[0]
-    assert "host: fmi3InstantiateCoSimulation failed" in done.stderr
+    says_the_record_is_broken(done, "fmi3InstantiateCoSimulation", named)
 
 
 @shimmed

@@ -32,3 +32,21 @@ def compile_host(source: str, executable: Path) -> Path:
                str(SOURCES / source), "-ldl", "-o", str(executable)]  # fmt: skip
     subprocess.run(command, check=True)
     return executable
+
+
+def says_the_record_is_broken(done: subprocess.CompletedProcess, instantiate: str, named: str) -> None:
+    """A host run whose FMU's Python record is broken: exit 1 (not a signal), one message from the
+    FMU, at `instantiate` (fmi2Instantiate, fmi3InstantiateCoSimulation), naming `named` and the
+    command that fixes it, and the host saying the instantiation failed.
+
+    Parameters:
+        done: the host's finished process.
+        instantiate: the FMI function that refused.
+        named: what the message must name (the missing path, or why there is none).
+    """
+    assert done.returncode == 1, done.stderr  # not a signal
+    messages = [line for line in done.stderr.splitlines() if line.startswith("[instance]")]
+    assert len(messages) == 1, done.stderr
+    assert messages[0].startswith(f"[instance] Error logStatusError: {instantiate}: ")
+    assert named in messages[0] and "`quadcosim build`" in messages[0]
+    assert f"host: {instantiate} failed" in done.stderr
