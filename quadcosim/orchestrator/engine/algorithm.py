@@ -618,7 +618,8 @@ class Tolerance(Algorithm):
         if not np.isfinite(ratio).all():
             return math.inf, span * SHRINK
         # the step over the one that gives SAFETY * TOL, of the connection that limits it
-        self.excess = max(1e-12, float(np.max((ratio / SAFETY) ** (1.0 / self.orders))))
+        x = ratio / SAFETY
+        self.excess = max(1e-12, float(np.max(np.where(self.orders == 2.0, np.sqrt(x), x))))
         factor = self.excess ** -PI[0] * self.previous ** PI[1]
         return float(ratio.max()), span * min(GROW, max(SHRINK, factor))
 
@@ -630,7 +631,7 @@ class Tolerance(Algorithm):
             end = limit if landing else t + H
             if self.rollback:
                 self.snapshot.save()
-                self.indicator.make_room()  # the step's row stays pending until it is kept
+            self.indicator.make_room()  # the step's row stays pending (for `peek`) until it is kept
             error, proposed = self._try(t, end - t)
             self.h = min(self.max_step, max(self.min_step, proposed))
             smallest = end - t <= self.min_step * (1 + 1e-9)
