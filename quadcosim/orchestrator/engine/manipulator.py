@@ -67,6 +67,19 @@ class ScenarioManager:
         """
         return self.every_point or t >= self.next_time - self.slack
 
+    def position(self) -> int:
+        """How many events were applied (for `seek`, after a restored Simulation state)."""
+        return self.applied
+
+    def seek(self, applied: int) -> None:
+        """Back to a `position` taken before: the events after it are due again.
+
+        Parameters:
+            applied: what `position` returned.
+        """
+        self.applied = applied
+        self.next_time = self.events[applied].time if applied < len(self.events) else math.inf
+
     def apply(self, t: float) -> None:
         """Apply every event due at t, then the input tables' values at t.
 

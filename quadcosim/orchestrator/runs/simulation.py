@@ -56,10 +56,12 @@ def _judge(p: Prepared) -> Recorder | None:
 
 
 class State:
-    """A saved state of a Simulation: the FMU states, the exchange buffers, the master's counters."""
+    """A saved state of a Simulation: the FMU states, the exchange buffers, the master's counters,
+    the recorders' rows and the events applied."""
 
-    def __init__(self, snapshot: Snapshot, time: float, position: dict, rows: tuple[int, ...]):
+    def __init__(self, snapshot: Snapshot, time: float, position: dict, rows: tuple[int, ...], events: int):
         self.snapshot, self.time, self.position, self.rows = snapshot, time, position, rows
+        self.events = events
 
 
 def checked_system(
@@ -406,7 +408,8 @@ class Simulation:
         snapshot = Snapshot(self._execution.nodes)
         snapshot.save()
         rows = tuple(recorder.rows for recorder in self._recorders)
-        state = State(snapshot, self.time, self._execution.algorithm.position(), rows)
+        execution = self._execution
+        state = State(snapshot, self.time, execution.algorithm.position(), rows, execution.manager.position())
         self._states.append(state)
         return state
 
@@ -425,6 +428,7 @@ class Simulation:
         state.snapshot.restore(state.time)
         algorithm, outcome = self._execution.algorithm, self._execution.outcome
         algorithm.seek(state.position)
+        self._execution.manager.seek(state.events)  # an event after the state is applied again
         # the stats follow the restored counters at once, not at the next advance
         outcome.steps, outcome.rejected_steps = algorithm.steps, algorithm.rejected_steps
         outcome.defects = algorithm.defects()
