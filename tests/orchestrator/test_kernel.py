@@ -219,18 +219,64 @@ def test_a_simulation_advanced_in_pieces_and_restored(monkeypatch, calls, tmp_pa
     path = tmp_path / "events.toml"
     path.write_text(EVENTS.format(more=SECOND))
 
-    def run():
+    def run(restore: bool = True):
         with quadcosim.Simulation.from_scenario(path) as sim:
             sim.advance(0.0995)
             state = sim.get_state()
-            sim.advance(0.3)
-            sim.set_state(state)
+            if restore:
+                sim.advance(0.3)
+                sim.set_state(state)
             sim.advance(0.2)
             sim.advance(0.2337)
             return sim.result()
 
     result = both(monkeypatch, calls, run)
     assert result.time[-1] == pytest.approx(0.234)
+    straight = run(restore=False)  # the events after the state (0.1 s, 0.2505 s) are applied again
+    assert result["controller.U1"].tobytes() == straight["controller.U1"].tobytes()
+
+
+@pytest.mark.parametrize("master", ["gauss-seidel", "jacobi"])
+def test_the_step_controller_of_a_tolerance(monkeypatch, calls, master):
+    # the first 0.3 s hold the rejected steps (the voltages leave their clamp) and, under Jacobi, the
+    # stability guard's ceiling; every try is in the step history `same` compares
+    result = both(
+        monkeypatch, calls, lambda: quadcosim.run("hover-recovery", stop=2.0, master=master, tolerance=1e-3)
+    )
+    o = result.outcome
+    assert o.rejected_steps > 0 and "rejected and retried" in o.step_control
+    assert o.steps + o.rejected_steps == len(result.step_history["step_s"])
+
+
+def test_a_tolerance_lands_on_events_and_output_points(monkeypatch, calls, tmp_path):
+    path = tmp_path / "events.toml"
+    path.write_text(EVENTS.format(more=SECOND))
+    result = both(
+        monkeypatch, calls, lambda: quadcosim.run(path, stop=0.4, tolerance=1e-3, output_interval=0.03)
+    )
+    kept = [t + h for t, h, ok in zip(*result.step_history.values()) if ok]
+    assert any(abs(t - 0.2505) < 1e-12 for t in kept) and any(abs(t - 0.27) < 1e-12 for t in kept)
+
+
+def test_a_simulation_with_a_tolerance_restored_steps_on_alike(monkeypatch, calls, tmp_path):
+    path = tmp_path / "events.toml"
+    path.write_text(EVENTS.format(more=SECOND))
+
+    def run(restore: bool = True):
+        with quadcosim.Simulation.from_scenario(path, tolerance=1e-3) as sim:
+            sim.advance(0.0995)  # a point of its own: advance lands on it
+            state = sim.get_state()
+            if restore:
+                sim.advance(0.3)
+                sim.set_state(state)
+            sim.advance(0.3)
+            return sim.result()
+
+    restored = both(monkeypatch, calls, run)
+    straight = run(restore=False)  # the step controller's state came back with the FMUs'
+    assert restored.step_history == straight.step_history
+    assert restored.time.tobytes() == straight.time.tobytes()
+    assert restored["body.phi"].tobytes() == straight["body.phi"].tobytes()
 
 
 def test_strings_and_every_type_through_connections(monkeypatch, calls, tmp_path):

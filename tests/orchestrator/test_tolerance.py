@@ -6,8 +6,8 @@ Every connection is held (Terminator gives no derivatives) and its scale is 1 (|
 nominal), so the scaled defect is the absolute one. Over 1 s the global error is at most the
 largest input perturbation times the time (docs/orchestrator.md, step control): within TOL.
 A controller that ignores the defect, scales it wrongly, takes a held value for a ramp (order 2),
-or keeps a rejected step's state fails here. The compiled kernel runs fixed steps only: these runs
-take the Python path.
+or keeps a rejected step's state fails here. These runs take the compiled kernel when it builds;
+tests/orchestrator/test_kernel.py and the last test here check it against the Python path.
 """
 
 from __future__ import annotations
@@ -28,6 +28,7 @@ from quadcosim.orchestrator.results.files import save
 from quadcosim.orchestrator.results.plot import plot_result
 from quadcosim.orchestrator.results.report import describe
 from tests.support import c_fmus
+from tests.support.kernel import both
 
 STEP, STOP = 0.1, 1.0
 
@@ -195,3 +196,14 @@ def test_a_tolerance_takes_ramps_unless_a_coupling_is_given():
     named = prepare(scenario, RunOptions(tolerance=1e-3, coupling="constant"), None, QUADROTOR)
     fixed = prepare(scenario, RunOptions(), None, QUADROTOR)
     assert (chosen.coupling, named.coupling, fixed.coupling) == ("derivatives", "constant", "constant")
+
+
+@pytest.mark.parametrize("states", ["true", "false"])
+def test_the_compiled_step_controller_chooses_the_python_paths_steps(monkeypatch, calls, tmp_path, states):
+    """With rollback (rejected steps retried from the saved states) and without (kept, the next one
+    controlled): the same tries, the same values, bit for bit (the `both` fixture's comparison)."""
+    fmu = _patched(c_fmus.build_terminator(tmp_path / "build"), tmp_path, canGetAndSetFMUstate=states)
+    path = _oscillator(tmp_path, fmu.name)
+    result = both(monkeypatch, calls, lambda: quadcosim.run(path, tolerance=1e-3))
+    o = result.outcome
+    assert (o.rejected_steps > 0) == (states == "true") and (o.over_tolerance > 0) == (states == "false")

@@ -31,7 +31,7 @@ def same(a, b) -> None:
         ), name
     oa, ob = a.outcome, b.outcome
     fields = ("complete", "error", "end_time", "steps", "rejected_steps", "interrupted", "ended")
-    fields += ("unreliable",)
+    fields += ("unreliable", "step_control", "step_history", "over_tolerance")
     assert [getattr(oa, f) for f in fields] == [getattr(ob, f) for f in fields]
     assert oa.defects == ob.defects  # the coupling indicator's records, float for float
     assert set(oa.time_per_fmu_s) == set(ob.time_per_fmu_s) and all(v > 0 for v in ob.time_per_fmu_s.values())

@@ -84,6 +84,9 @@ class Link(ctypes.Structure):
         ("since", ctypes.c_int64),  # steps since the last reversal
         ("run", ctypes.c_int64),  # reversals in a row, each within PERIOD steps of the one before
         ("longest", ctypes.c_int64),
+        # kernel.c's step controller (qc_tolerate) reads the last step's: the Python path peeks instead
+        ("defect", ctypes.c_double),  # the last step's defect [the consumer's unit]
+        ("change", ctypes.c_double),  # its (y_k+1 - y_k) / s
     ]
 
 

@@ -280,17 +280,17 @@ class Execution:
                 if sigint.requested:
                     raise Interrupted("interrupted by SIGINT (Ctrl-C); the results up to here are kept")
                 try:
+                    limit = min(until, manager.next_time) if manager.next_time > t else until
+                    if self.output_interval is not None:
+                        limit = min(limit, self._next_output(t))
                     if kernel is not None:  # many steps, to the next point Python has work at
                         points = (
                             min(observer.next_point() for observer in observers) if observers else math.inf
                         )
-                        reached = kernel.advance(t, end, manager.next_time - manager.slack, points)
+                        reached = kernel.advance(t, end, manager.next_time - manager.slack, points, limit)
                         if reached is None:  # Ctrl-C before a step
                             continue
                     else:
-                        limit = min(until, manager.next_time) if manager.next_time > t else until
-                        if self.output_interval is not None:
-                            limit = min(limit, self._next_output(t))
                         reached = do_step(t, limit)
                 except Terminated as ended:
                     reached = self._terminated(ended)

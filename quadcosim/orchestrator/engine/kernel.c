@@ -17,7 +17,10 @@
    on the records (`qc_link`) the Python path keeps too. A new kind of call per node is a new operation kind here and in
    kernel.py. Built with -ffp-contract=off: `factor * x + offset` is rounded twice, as in Python.
    `qc_layout` gives the size, offset and kind of every field of the structs kernel.py fills, which
-   it checks against its ctypes mirrors before it uses the kernel. */
+   it checks against its ctypes mirrors before it uses the kernel.
+   qc_tolerate, at the end, is the step controller of algorithm.Tolerance around the same
+   operations: each try spans the step it chose (qc_run's `span`), and a rejected one is undone
+   through the FMUs' states (OP_GET_STATE, OP_SET_STATE, OP_FREE_STATE) and a copy of the links. */
 
 #include <stdarg.h>
 #include <stddef.h>
@@ -35,8 +38,10 @@ typedef int (*order_fn)(void *, const unsigned int *, size_t, const int *, void 
 
 enum {
     OP_COPY_REAL, OP_COPY_INT, OP_CONVERT, OP_SET, OP_GET, OP_STEP, OP_COPY_TEXT, OP_GET_TEXT,
-    OP_RATES, OP_DERIVATIVES, OP_SECANT, OP_GIVEN, OP_DEFECTS
+    OP_RATES, OP_DERIVATIVES, OP_SECANT, OP_GIVEN, OP_DEFECTS, OP_GET_STATE, OP_SET_STATE, OP_FREE_STATE
 };
+
+typedef int (*state_fn)(void *, void *);
 
 /* The structs kernel.py mirrors with ctypes, each a list of fields X(s, type, name), s the struct's
    name (for qc_layout, below): the struct is declared from its list and so is its layout, which
@@ -97,7 +102,9 @@ typedef struct { QC_OP(DECLARE, _) } qc_op;
     X(s, int64_t, sign)                                                                                \
     X(s, int64_t, since)                                                                               \
     X(s, int64_t, run)                                                                                 \
-    X(s, int64_t, longest)
+    X(s, int64_t, longest)                                                                             \
+    X(s, double, defect)          /* the last step's defect (the step controller's, qc_tolerate) */   \
+    X(s, double, change)          /* its (y_k+1 - y_k) / s */
 typedef struct { QC_LINK(DECLARE, _) } qc_link;
 
 #define QC_PART(X, s)                                                                                  \
@@ -126,6 +133,7 @@ typedef struct { QC_TRACK(DECLARE, _) } qc_track;
     X(s, double, start)                                                                                \
     X(s, double, step)                                                                                 \
     X(s, int64_t, n_steps) /* steps of the whole run; -1: no stop time */                              \
+    X(s, double, span)     /* > 0: every step's span (qc_tolerate's); 0: the grid's (span_of) */       \
     /* the recorders: each writes a row at each point that is no event point */                       \
     X(s, qc_track *, tracks)                                                                           \
     X(s, int64_t, n_tracks)                                                                            \
@@ -146,6 +154,56 @@ typedef struct { QC_TRACK(DECLARE, _) } qc_track;
     X(s, int64_t, failed_op)      /* -1, or the operation that failed */                               \
     X(s, int32_t, status)         /* its status */
 typedef struct { QC_RUN(DECLARE, _) } qc_run;
+
+/* A buffer of the master's the snapshot keeps a copy of (Snapshot.live and Snapshot.saved). */
+#define QC_COPY(X, s)                                                                                  \
+    X(s, void *, live)                                                                                 \
+    X(s, void *, saved)                                                                                \
+    X(s, int64_t, size) /* [bytes] */
+typedef struct { QC_COPY(DECLARE, _) } qc_copy;
+
+/* The step controller of algorithm.Tolerance (qc_tolerate): its constants, the links it reads, its
+   snapshot and its state, which kernel.py copies from the Tolerance before a call and back after. */
+#define QC_CONTROL(X, s)                                                                               \
+    /* the constants: algorithm.py's SAFETY, GROW, SHRINK, PI, ZIGZAG_FLOOR, ZIGZAG, BACK_OFF, RELAX */ \
+    X(s, double, tolerance)                                                                            \
+    X(s, double, safety)                                                                               \
+    X(s, double, grow)                                                                                 \
+    X(s, double, shrink)                                                                               \
+    X(s, double, pi_now)                                                                               \
+    X(s, double, pi_before)                                                                            \
+    X(s, double, zigzag_floor)                                                                         \
+    X(s, int64_t, zigzag_limit)                                                                        \
+    X(s, double, back_off)                                                                             \
+    X(s, double, relax)                                                                                \
+    X(s, double, min_step)                                                                             \
+    X(s, double, max_step)                                                                             \
+    /* the indicator's links, room for their copy (a rejected step leaves no trace), their orders */  \
+    X(s, qc_link *, links)                                                                             \
+    X(s, qc_link *, kept)                                                                              \
+    X(s, int64_t, n_links)                                                                             \
+    X(s, const double *, orders)  /* 1 (held) or 2 (a ramp) */                                         \
+    /* the snapshot: slave k's OP_FREE_STATE, OP_GET_STATE, OP_SET_STATE are ops[states + 3 k ..] */  \
+    X(s, int64_t, rollback)                                                                            \
+    X(s, int64_t, states)                                                                              \
+    X(s, int64_t, n_slaves)                                                                            \
+    X(s, const qc_copy *, copies)                                                                      \
+    X(s, int64_t, n_copies)                                                                            \
+    /* in and out: the controller's state */                                                           \
+    X(s, double, limit)           /* the latest time to reach (Tolerance.do_step's) [s] */            \
+    X(s, double, h)                                                                                    \
+    X(s, double, ceiling)                                                                              \
+    X(s, double, previous)                                                                             \
+    X(s, double, excess)                                                                               \
+    X(s, double *, signs)         /* per link */                                                       \
+    X(s, int64_t *, zigzag)       /* per link */                                                       \
+    X(s, int64_t, rejected)                                                                            \
+    X(s, int64_t, over)                                                                                \
+    /* out: the steps tried since kernel.py took them, (t, H, accepted) each (realloc'd) */           \
+    X(s, double *, history)                                                                            \
+    X(s, int64_t, history_n)                                                                           \
+    X(s, int64_t, history_size)
+typedef struct { QC_CONTROL(DECLARE, _) } qc_control;
 
 /* The text qc_layout writes: out holds capacity bytes, used counts what was asked to be written. */
 typedef struct {
@@ -182,6 +240,8 @@ size_t qc_layout(char *out, size_t capacity) {
     STRUCT(qc_part, QC_PART)
     STRUCT(qc_track, QC_TRACK)
     STRUCT(qc_run, QC_RUN)
+    STRUCT(qc_copy, QC_COPY)
+    STRUCT(qc_control, QC_CONTROL)
     return w.used;
 }
 
@@ -245,6 +305,7 @@ void qc_texts_free(qc_texts *texts) {
 /* The span [s] of an instance's step of `multiple` macro steps from point n: t_(n+multiple) - t_n,
    the points t_j = start + j h, n + multiple cut at the last step (FixedStep.span, its twin). */
 static double span_of(const qc_run *r, int64_t n, int64_t multiple) {
+    if (r->span > 0) return r->span;
     const int64_t end = r->n_steps < 0 || multiple <= r->n_steps - n ? n + multiple : r->n_steps;
     return (r->start + (double)end * r->step) - (r->start + (double)n * r->step);
 }
@@ -284,6 +345,8 @@ static void measure(qc_link *links, int64_t n, double t, double span, double amp
         l->squares += e * e;
         l->steps += 1;
         const double change = (y - last) / l->scale;
+        l->defect = e;
+        l->change = change;
         if (fabs(change) > amplitude) {
             const int64_t sign = change > 0 ? 1 : -1;
             if (sign == -l->sign) {
@@ -411,6 +474,195 @@ int qc_advance(qc_run *r) {
             r->written = 1;
         }
         if (t >= r->stop_at || full(r)) break;
+        if (clock - began > r->max_ns) break;
+    }
+    return r->status;
+}
+
+/* --- The step controller: algorithm.Tolerance.do_step, operation for operation. --- */
+
+/* The FMU-state operation ops[k] (OP_FREE_STATE, OP_GET_STATE, OP_SET_STATE) on the handle at its
+   `values`, timed to its instance as Instance's calls are; a free of no state makes no call, and
+   leaves none. 0, or the failed status (failed_op is then k). */
+static int32_t state_op(qc_run *r, int64_t k) {
+    const qc_op *op = &r->ops[k];
+    void **handle = (void **)op->values;
+    const int64_t began = now_ns();
+    int status = 0;
+    if (op->kind == OP_SET_STATE)
+        status = ((state_fn)op->fn)(op->component, *handle);
+    else if (op->kind == OP_GET_STATE || *handle != NULL)
+        status = ((state_fn)op->fn)(op->component, handle);
+    if (op->kind == OP_FREE_STATE) *handle = NULL;
+    r->time_ns[op->slave] += now_ns() - began;
+    if (status <= 1) return 0;
+    r->failed_op = k;
+    return status;
+}
+
+/* Snapshot.save: every saved state freed, every slave's state got, the buffers copied. */
+static int32_t save(qc_run *r, qc_control *c) {
+    int32_t status = 0;
+    for (int64_t k = 0; k < c->n_slaves && !status; k++) status = state_op(r, c->states + 3 * k);
+    for (int64_t k = 0; k < c->n_slaves && !status; k++) status = state_op(r, c->states + 3 * k + 1);
+    for (int64_t i = 0; i < c->n_copies; i++) memmove(c->copies[i].saved, c->copies[i].live, (size_t)c->copies[i].size);
+    return status;
+}
+
+/* Snapshot.restore(t): every slave back to its saved state at t, the buffers copied back. */
+static int32_t restore(qc_run *r, qc_control *c, double t) {
+    int32_t status = 0;
+    for (int64_t k = 0; k < c->n_slaves && !status; k++) {
+        status = state_op(r, c->states + 3 * k + 2);
+        if (!status) r->slave_time[r->ops[c->states + 3 * k + 2].slave] = t;
+    }
+    for (int64_t i = 0; i < c->n_copies; i++) memmove(c->copies[i].live, c->copies[i].saved, (size_t)c->copies[i].size);
+    return status;
+}
+
+/* A step tried, noted in the history; 3 (fmi2Error) when there is no memory for it. */
+static int32_t note(qc_control *c, double t, double span, int accepted) {
+    if (c->history_n == c->history_size) {
+        const int64_t size = c->history_size ? 2 * c->history_size : 1024;
+        double *grown = realloc(c->history, (size_t)size * 3 * sizeof(double));
+        if (grown == NULL) return 3;
+        c->history = grown;
+        c->history_size = size;
+    }
+    double *row = c->history + 3 * c->history_n++;
+    row[0] = t;
+    row[1] = span;
+    row[2] = accepted;
+    return 0;
+}
+
+/* Free the history (kernel.py, when the controller is gone). */
+void qc_control_free(qc_control *c) {
+    free(c->history);
+    c->history = NULL;
+    c->history_n = c->history_size = 0;
+}
+
+/* Tolerance._try after the step of `span`: its largest defect in TOLs into *error, and the next
+   step of the PI control (before the limits) into *proposed. */
+static void judge(qc_control *c, double span, double *error, double *proposed) {
+    if (!c->n_links) {
+        *error = 0.0;
+        *proposed = span * c->grow;
+        return;
+    }
+    double largest = -INFINITY, excess = -INFINITY;
+    for (int64_t i = 0; i < c->n_links; i++) {
+        const double ratio = c->links[i].defect / c->links[i].scale / c->tolerance;
+        if (!isfinite(ratio)) {
+            *error = INFINITY;
+            *proposed = span * c->shrink;
+            return;
+        }
+        if (ratio > largest) largest = ratio;
+        const double x = ratio / c->safety;
+        const double root = c->orders[i] == 2.0 ? sqrt(x) : x;
+        if (root > excess) excess = root;
+    }
+    c->excess = excess > 1e-12 ? excess : 1e-12;
+    double factor = pow(c->excess, -c->pi_now) * pow(c->previous, c->pi_before);
+    if (factor < c->shrink) factor = c->shrink;
+    if (factor > c->grow) factor = c->grow;
+    *error = largest;
+    *proposed = span * factor;
+}
+
+/* Tolerance._guard after a kept step of `span`. */
+static void guard(qc_control *c, double span) {
+    int64_t top = 0;
+    for (int64_t i = 0; i < c->n_links; i++) {
+        const double change = c->links[i].change;
+        if (!(fabs(change) > c->zigzag_floor * c->tolerance)) continue;
+        const double sign = change > 0 ? 1.0 : change < 0 ? -1.0 : 0.0;
+        c->zigzag[i] = sign == -c->signs[i] ? c->zigzag[i] + 1 : 0;
+        c->signs[i] = sign;
+    }
+    for (int64_t i = 0; i < c->n_links; i++)
+        if (c->zigzag[i] > top) top = c->zigzag[i];
+    if (c->n_links && top >= c->zigzag_limit) {
+        c->ceiling = c->back_off * span > c->min_step ? c->back_off * span : c->min_step;
+        for (int64_t i = 0; i < c->n_links; i++) c->zigzag[i] = 0;
+    } else {
+        c->ceiling = c->ceiling * c->relax < c->max_step ? c->ceiling * c->relax : c->max_step;
+    }
+    if (c->ceiling < c->h) c->h = c->ceiling;
+}
+
+/* Tolerance.do_step from t, the kept step's end into *reached; 0, or the failed status. */
+static int32_t tolerance_step(qc_run *r, qc_control *c, double t, double *reached, int64_t *clock) {
+    double before = INFINITY; /* the defect of the try before, in TOLs */
+    for (;;) {
+        const double H = c->h < c->limit - t ? c->h : c->limit - t;
+        const int landing = c->limit - (t + H) < 1e-3 * H; /* no sliver before the limit */
+        const double end = landing ? c->limit : t + H;
+        int32_t status;
+        if (c->rollback) {
+            if ((status = save(r, c))) return status;
+            memcpy(c->kept, c->links, (size_t)c->n_links * sizeof(qc_link));
+        }
+        r->span = end - t;
+        status = macro_step(r, t, clock);
+        r->span = 0.0;
+        if (status) return status;
+        double error, proposed;
+        judge(c, end - t, &error, &proposed);
+        c->h = proposed > c->min_step ? proposed : c->min_step;
+        if (c->max_step < c->h) c->h = c->max_step;
+        const int smallest = end - t <= c->min_step * (1 + 1e-9);
+        const int stuck = error > 0.9 * before;
+        if (error <= 1.0 || smallest || stuck || !c->rollback) {
+            if (note(c, t, end - t, 1)) return 3;
+            c->over += error > 1.0;
+            c->previous = c->excess;
+            guard(c, end - t);
+            *reached = end;
+            return 0;
+        }
+        if (note(c, t, end - t, 0)) return 3;
+        before = error;
+        if ((status = restore(r, c, t))) return status;
+        memcpy(c->links, c->kept, (size_t)c->n_links * sizeof(qc_link));
+        c->rejected += 1;
+    }
+}
+
+/* Steps of the tolerance's controller from r->time while it is before r->end, each to at most
+   c->limit, returning as qc_advance does (an event, an observer's point, a full block, max_ns,
+   Ctrl-C, a failure) and at c->limit. */
+int qc_tolerate(qc_run *r, qc_control *c) {
+    const int64_t began = now_ns();
+    int64_t clock = began;
+    double t = r->time;
+    r->done = 0;
+    r->written = 0;
+    r->failed_op = -1;
+    r->status = 0;
+    while (t < r->end) {
+        if (*r->sigint) break;
+        double reached;
+        int32_t status = tolerance_step(r, c, t, &reached, &clock);
+        if (status) {
+            r->status = status;
+            break;
+        }
+        r->done += 1;
+        t = r->time = reached;
+        if (t >= r->event_at) {
+            keep_rows(r);
+            r->written = 0;
+            break;
+        }
+        if (r->n_tracks) {
+            keep_rows(r);
+            for (int64_t i = 0; i < r->n_tracks; i++) write_row(&r->tracks[i], t);
+            r->written = 1;
+        }
+        if (t >= r->stop_at || t >= c->limit || full(r)) break;
         if (clock - began > r->max_ns) break;
     }
     return r->status;

@@ -22,6 +22,14 @@ the recorder copies them.
 Both paths make the same FMI calls with the same arguments in the same order, so their results
 are the same bit for bit (tests/orchestrator/test_kernel.py runs both).
 
+A Tolerance (algorithm.py) runs its FixedStep's plan, one phase, under its step controller in C
+too (`ToleranceKernel`, kernel.c's qc_tolerate): each try spans the step the controller chose,
+the coupling indicator's links give its defects, and a rejected try is undone through the FMUs'
+states (fmi2GetFMUstate before each try, into the handles of the Tolerance's Snapshot, and
+fmi2SetFMUstate) and a copy of the links, as Tolerance.do_step does it, decision for decision;
+the tries come back to the Tolerance's step history. Without the states' calls (an FMU that
+cannot give them, or an isolated one) it takes the Python path.
+
 `Kernel.advance` returns to Python at every point where Python has work to do: an event, an
 observer's next point (`Observer.next_point`: progress reports, an output grid, a paced run's
 every point), a full block of a recorder, Ctrl-C (the SIGINT flag of the execution is read before
@@ -43,10 +51,13 @@ import weakref
 from dataclasses import dataclass
 from pathlib import Path
 
+import numpy as np
+
 from ..compiled import build_library
 from ..errors import UserError
 from ..fmi.instance import CallSpec
 from ..systems.coupling import Moves
+from .algorithm import BACK_OFF, GROW, PI, RELAX, SAFETY, SHRINK, ZIGZAG, ZIGZAG_FLOOR, Tolerance
 from .defects import AMPLITUDE, PERIOD, Link
 from .layout import LayoutMismatch, check_layout, read_layout
 from .observer import Recorder
@@ -69,7 +80,10 @@ MAX_CALL_NS = 20_000_000  # wall time of one call at most (then Ctrl-C is seen e
     OP_SECANT,
     OP_GIVEN,
     OP_DEFECTS,
-) = range(13)
+    OP_GET_STATE,
+    OP_SET_STATE,
+    OP_FREE_STATE,
+) = range(16)
 
 
 class Texts(ctypes.Structure):
@@ -126,6 +140,7 @@ class Run(ctypes.Structure):
         ("start", ctypes.c_double),
         ("step", ctypes.c_double),
         ("n_steps", ctypes.c_int64),
+        ("span", ctypes.c_double),
         ("tracks", ctypes.POINTER(Track)),
         ("n_tracks", ctypes.c_int64),
         ("stop_at", ctypes.c_double),
@@ -144,8 +159,59 @@ class Run(ctypes.Structure):
     ]
 
 
+class Copy(ctypes.Structure):
+    _fields_ = [("live", ctypes.c_void_p), ("saved", ctypes.c_void_p), ("size", ctypes.c_int64)]
+
+
+class Control(ctypes.Structure):
+    _fields_ = [
+        ("tolerance", ctypes.c_double),
+        ("safety", ctypes.c_double),
+        ("grow", ctypes.c_double),
+        ("shrink", ctypes.c_double),
+        ("pi_now", ctypes.c_double),
+        ("pi_before", ctypes.c_double),
+        ("zigzag_floor", ctypes.c_double),
+        ("zigzag_limit", ctypes.c_int64),
+        ("back_off", ctypes.c_double),
+        ("relax", ctypes.c_double),
+        ("min_step", ctypes.c_double),
+        ("max_step", ctypes.c_double),
+        ("links", ctypes.c_void_p),
+        ("kept", ctypes.c_void_p),
+        ("n_links", ctypes.c_int64),
+        ("orders", ctypes.c_void_p),
+        ("rollback", ctypes.c_int64),
+        ("states", ctypes.c_int64),
+        ("n_slaves", ctypes.c_int64),
+        ("copies", ctypes.POINTER(Copy)),
+        ("n_copies", ctypes.c_int64),
+        ("limit", ctypes.c_double),
+        ("h", ctypes.c_double),
+        ("ceiling", ctypes.c_double),
+        ("previous", ctypes.c_double),
+        ("excess", ctypes.c_double),
+        ("signs", ctypes.c_void_p),
+        ("zigzag", ctypes.c_void_p),
+        ("rejected", ctypes.c_int64),
+        ("over", ctypes.c_int64),
+        ("history", ctypes.POINTER(ctypes.c_double)),
+        ("history_n", ctypes.c_int64),
+        ("history_size", ctypes.c_int64),
+    ]
+
+
 #: kernel.c's structs -> their ctypes mirrors, checked against the kernel's layout when it loads.
-MIRRORS = {"qc_texts": Texts, "qc_op": Op, "qc_link": Link, "qc_part": Part, "qc_track": Track, "qc_run": Run}
+MIRRORS = {
+    "qc_texts": Texts,
+    "qc_op": Op,
+    "qc_link": Link,
+    "qc_part": Part,
+    "qc_track": Track,
+    "qc_run": Run,
+    "qc_copy": Copy,
+    "qc_control": Control,
+}
 
 _LOADED: dict[str, object] = {}  # the source's hash -> the loaded library (or why it cannot be used)
 #: The String copies of each String output buffer the kernel reads, by the buffer's id (freed with it).
@@ -184,7 +250,10 @@ def _load():
     check_layout(read_layout(dll), MIRRORS)
     advance = dll.qc_advance
     advance.argtypes, advance.restype = [ctypes.POINTER(Run)], ctypes.c_int
+    tolerate = dll.qc_tolerate
+    tolerate.argtypes, tolerate.restype = [ctypes.POINTER(Run), ctypes.POINTER(Control)], ctypes.c_int
     dll.qc_texts_free.argtypes, dll.qc_texts_free.restype = [ctypes.POINTER(Texts)], None
+    dll.qc_control_free.argtypes, dll.qc_control_free.restype = [ctypes.POINTER(Control)], None
     return dll
 
 
@@ -200,14 +269,15 @@ class Kernel:
         """The kernel for this execution.
 
         Parameters:
-            algorithm: the execution's algorithm (a FixedStep's plan runs).
+            algorithm: the execution's algorithm (a FixedStep's plan runs; a Tolerance's, its
+                FixedStep's, under its step controller: ToleranceKernel).
             observers: its observers (the Recorders among them are written by the kernel).
             sigint: its Ctrl-C handler.
 
         Returns:
             The Kernel, or None: no kernel, or a plan it cannot run.
         """
-        plan = getattr(algorithm, "plan", None)
+        plan = getattr(_fixed(algorithm), "plan", None)
         if plan is None:
             return None
         slaves = [node.slave for node in algorithm.nodes]
@@ -225,18 +295,30 @@ class Kernel:
                 ]
                 for phase in plan
             ]
+            if isinstance(algorithm, Tolerance):
+                states = _states(algorithm)
+                return ToleranceKernel(dll, algorithm, slaves, recorders, sigint, phases, states)
         except _Unsupported:
             return None
-        return cls(dll.qc_advance, algorithm, slaves, recorders, sigint, phases)
+        return cls(dll, algorithm, slaves, recorders, sigint, phases)
 
     def __init__(
-        self, advance, algorithm, slaves, recorders: list[Recorder], sigint, phases: list[list[Lowered]]
+        self,
+        dll,
+        algorithm,
+        slaves,
+        recorders: list[Recorder],
+        sigint,
+        phases: list[list[Lowered]],
+        more: list[Lowered] = (),
     ):
-        self._advance = advance
+        """`more`: operations after the phases' (ToleranceKernel's FMU-state calls)."""
+        self._dll = dll
         self.algorithm, self.slaves, self.recorders = algorithm, slaves, recorders
+        self._fixed = fixed = _fixed(algorithm)
         # Strings recorded: back to Python at every point, where the recorder copies them
         self._every_point = any(recorder.has_texts for recorder in recorders)
-        ops = [op for phase in phases for op in phase]
+        ops = [op for phase in phases for op in phase] + list(more)
         starts = [0]
         for phase in phases:
             starts.append(starts[-1] + len(phase))
@@ -246,9 +328,9 @@ class Kernel:
         self._slave_time = (ctypes.c_double * len(slaves))()
         self._functions = [(slaves[o.op.slave], o.function) for o in ops]  # what a failure names
         run = self.run = Run()
-        run.ops, run.phases, run.period = self._ops, self._phases, algorithm.period
-        run.start, run.step = algorithm.start, algorithm.step
-        run.n_steps = -1 if algorithm.n_steps == float("inf") else algorithm.n_steps
+        run.ops, run.phases, run.period = self._ops, self._phases, fixed.period
+        run.start, run.step = fixed.start, fixed.step
+        run.n_steps = -1 if fixed.n_steps == float("inf") else fixed.n_steps
         run.max_ns, run.sigint = MAX_CALL_NS, ctypes.pointer(sigint.flag)
         run.time_ns, run.slave_time = self._time_ns, self._slave_time
         self._kept = []  # each recorder's block and parts, kept alive: the loop writes them
@@ -265,7 +347,9 @@ class Kernel:
         self._kept.append((view, array))
         return Track(_address(view), row_size, recorder.chunk_rows, 0, array, len(parts), int(commit_each))
 
-    def advance(self, t: float, end: float, event_at: float, stop_at: float) -> float | None:
+    def advance(
+        self, t: float, end: float, event_at: float, stop_at: float, limit: float = math.inf
+    ) -> float | None:
         """Steps from t while t < end, up to the first point at or past `event_at` or `stop_at`.
 
         It stops early too at a full block of a recorder, Ctrl-C, or after 20 ms.
@@ -275,6 +359,8 @@ class Kernel:
             end: the time it steps towards [s].
             event_at: the time of the next event [s].
             stop_at: the next point Python has work at (an observer's) [s].
+            limit: the latest time a step may reach (a Tolerance's do_step limit; it returns
+                there) [s].
 
         Returns:
             The point reached [s]; None when Ctrl-C came before any step.
@@ -287,19 +373,19 @@ class Kernel:
             slave, function, status = self._failure
             self._failure = None
             slave.failed(function, status)
-        run, algorithm, slaves, recorded = self.run, self.algorithm, self.slaves, self._recorded
+        run, fixed, slaves, recorded = self.run, self._fixed, self.slaves, self._recorded
         if self._every_point:
             stop_at = -math.inf
-        run.time, run.end, run.event_at, run.stop_at, run.n = t, end, event_at, stop_at, algorithm.n
+        run.time, run.end, run.event_at, run.stop_at, run.n = t, end, event_at, stop_at, fixed.n
         for k, slave in enumerate(slaves):
             self._slave_time[k] = slave.time
             self._time_ns[k] = 0
         for track, recorder in recorded:
             track.row = recorder.slot()
-        status = self._advance(run)
+        status = self._steps(limit)
         done = run.done
-        algorithm.n = run.n
-        algorithm.steps += done
+        fixed.n = run.n
+        self.algorithm.steps += done
         for k, slave in enumerate(slaves):
             slave.time = self._slave_time[k]
             slave.time_ns += self._time_ns[k]
@@ -311,6 +397,90 @@ class Kernel:
                 failure[0].failed(*failure[1:])
             self._failure = failure  # raised at the next call, once the points before it are observed
         return run.time if done else None
+
+    def _steps(self, limit: float) -> int:
+        """The loop's call (the run set up); its status."""
+        return self._dll.qc_advance(self.run)
+
+
+class ToleranceKernel(Kernel):
+    """A Tolerance's FixedStep plan under its step controller, both in kernel.c (qc_tolerate): the
+    same calls, the same arithmetic and the same decisions as Tolerance.do_step, bit for bit. The
+    controller's state is the Tolerance's, copied into the kernel's Control before each call and
+    back after it (so that a Simulation's saved position holds it)."""
+
+    def __init__(self, dll, tolerance: Tolerance, slaves, recorders, sigint, phases, states: list[Lowered]):
+        super().__init__(dll, tolerance, slaves, recorders, sigint, phases, states)
+        indicator, n = tolerance.indicator, len(tolerance.indicator)
+        self._orders = (ctypes.c_double * max(1, n))(*tolerance.orders)
+        self._kept_links = (Link * max(1, n))()
+        self._signs = (ctypes.c_double * max(1, n))()
+        self._zigzag = (ctypes.c_int64 * max(1, n))()
+        self._signs_view = np.ctypeslib.as_array(self._signs)[:n]
+        self._zigzag_view = np.ctypeslib.as_array(self._zigzag)[:n]
+        snapshot = tolerance.snapshot
+        copies = [] if snapshot is None else list(zip(snapshot.live, snapshot.saved))
+        self._copies = (Copy * max(1, len(copies)))(
+            *(Copy(_address(live), _address(saved), ctypes.sizeof(live)) for live, saved in copies)
+        )
+        c = self.control = Control()
+        c.tolerance, c.safety, c.grow, c.shrink = tolerance.tolerance, SAFETY, GROW, SHRINK
+        c.pi_now, c.pi_before = PI
+        c.zigzag_floor, c.zigzag_limit, c.back_off, c.relax = ZIGZAG_FLOOR, ZIGZAG, BACK_OFF, RELAX
+        c.min_step, c.max_step = tolerance.min_step, tolerance.max_step
+        c.links, c.kept, c.n_links = _address(indicator.links), _address(self._kept_links), n
+        c.orders = _address(self._orders)
+        c.rollback, c.n_slaves = int(tolerance.rollback), len(slaves) if tolerance.rollback else 0
+        c.states = sum(map(len, phases))  # the first state operation's index
+        c.copies, c.n_copies = self._copies, len(copies)
+        c.signs, c.zigzag = _address(self._signs), _address(self._zigzag)
+        weakref.finalize(self, dll.qc_control_free, c)
+
+    def _steps(self, limit: float) -> int:
+        tolerance, c = self.algorithm, self.control
+        c.limit, c.h, c.ceiling = limit, tolerance.h, tolerance.ceiling
+        c.previous, c.excess = tolerance.previous, tolerance.excess
+        c.rejected, c.over = tolerance.rejected_steps, tolerance.over
+        self._signs_view[:] = tolerance.signs
+        self._zigzag_view[:] = tolerance.zigzag
+        status = self._dll.qc_tolerate(self.run, c)
+        tolerance.h, tolerance.ceiling = c.h, c.ceiling
+        tolerance.previous, tolerance.excess = c.previous, c.excess
+        tolerance.rejected_steps, tolerance.over = c.rejected, c.over
+        tolerance.signs = self._signs_view.copy()
+        tolerance.zigzag = self._zigzag_view.copy()
+        if c.history_n:
+            tried = np.ctypeslib.as_array(c.history, shape=(c.history_n, 3)).tolist()
+            tolerance.history.extend((t, span, bool(accepted)) for t, span, accepted in tried)
+            c.history_n = 0
+        return status
+
+
+def _fixed(algorithm):
+    """The FixedStep whose plan the kernel runs: the algorithm's own, or a Tolerance's."""
+    return algorithm.inner if isinstance(algorithm, Tolerance) else algorithm
+
+
+#: A node's FMU-state operations, in the order kernel.c finds them (qc_control's `states`).
+_STATE_CALLS = ((OP_FREE_STATE, "free_state"), (OP_GET_STATE, "get_state"), (OP_SET_STATE, "set_state"))
+
+
+def _states(tolerance: Tolerance) -> list[Lowered]:
+    """The FMU-state operations of a Tolerance's step controller: per node, in stepping order,
+    OP_FREE_STATE, OP_GET_STATE and OP_SET_STATE on the node's handle of its Snapshot (none
+    without rollback)."""
+    if not tolerance.rollback:
+        return []
+    found = []
+    for k, (node, handle) in enumerate(zip(tolerance.nodes, tolerance.snapshot.handles())):
+        for code, kind in _STATE_CALLS:
+            specs = node.slave.call_specs(kind)
+            if specs is None or specs[0].fmi != 2:
+                raise _Unsupported
+            spec = specs[0]
+            op = Op(kind=code, slave=k, fn=spec.function, component=spec.component, values=_address(handle))
+            found.append(Lowered(op, spec.name))
+    return found
 
 
 #: The copy of an element of each FMI 2.0 value type (fmi2Real, fmi2Integer and fmi2Boolean, fmi2String).

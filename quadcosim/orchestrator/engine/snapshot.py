@@ -2,7 +2,8 @@
 
 The adaptive master saves one before each trial step and restores it to retry; a Simulation
 (quadcosim/orchestrator/runs/simulation.py) saves one when its user asks for the state. A save frees the
-states of the save before, which no rollback can need any more, and `free` frees the last.
+states of the save before, which no rollback can need any more, and `free` frees the last. A
+state is saved into the handle of the save before when there is one (`handles`).
 
 The old state is freed rather than handed back to fmi2GetFMUstate for reuse, which FMI 2.0 allows:
 pythonfmu 0.7.0's fmi2GetFMUstate overwrites the pointer with a new state and never releases the
@@ -29,7 +30,7 @@ class Snapshot:
         """Every slave's state now, and the exchange buffers; the states saved before are freed."""
         self.free()
         for k, node in enumerate(self.nodes):
-            self.states[k] = node.slave.get_state()
+            self.states[k] = node.slave.get_state(self.states[k])
         for live, saved in zip(self.live, self.saved):
             ctypes.memmove(saved, live, ctypes.sizeof(live))
 
@@ -47,6 +48,22 @@ class Snapshot:
     def free(self) -> None:
         """fmi2FreeFMUstate of every saved state (the slaves must still be alive)."""
         for k, node in enumerate(self.nodes):
-            if self.states[k] is not None:
-                node.slave.free_state(self.states[k])
+            state = self.states[k]
+            if state:
+                node.slave.free_state(state)
+            if isinstance(state, ctypes.c_void_p):  # a handle kept for good (`handles`): now NULL
+                state.value = None
+            else:
                 self.states[k] = None
+
+    def handles(self) -> list[ctypes.c_void_p]:
+        """A handle per slave, kept for good from now on, NULL but while a state is saved in it: the
+        compiled kernel's step controller (kernel.c) saves and frees states in them, the Python
+        path too. The states saved before are freed.
+
+        Returns:
+            The handles (fmi2FMUstate), by node.
+        """
+        self.free()
+        self.states = [node.slave.VERSION.state() for node in self.nodes]
+        return self.states

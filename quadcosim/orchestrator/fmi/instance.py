@@ -520,7 +520,9 @@ class Instance:
 
         Parameters:
             kind: the method: `set_inputs` ("set"), `get_outputs` ("get"), `set_rates` ("rates"),
-                `get_derivatives` ("derivatives") or `do_step` ("step").
+                `get_derivatives` ("derivatives"), `do_step` ("step"), or one of `free_state`,
+                `get_state` and `set_state` ("free_state", "get_state", "set_state": the call on a
+                state's handle).
 
         Returns:
             Its CallSpecs; None when one of them is no single C call over its buffers (a Binary,
@@ -529,6 +531,9 @@ class Instance:
         version, component = self.VERSION, self._component
         if kind == "step":
             return (CallSpec(version.fmi, version.name("DoStep"), _address(self._do_step_fn), component),)
+        if kind in _STATE_CALLS:
+            name = version.name(_STATE_CALLS[kind] + version.state_name)
+            return (CallSpec(version.fmi, name, _address(getattr(self._dll, name)), component),)
         calls = self._calls[kind]
         if any(batch.type == "Binary" for batch, _, _ in calls):
             return None
@@ -571,6 +576,10 @@ class Instance:
         alive = self._component is not None and not self.dead and self._fmu.unzipDirectory not in _FATAL
         if alive and state:
             self._call(self.VERSION.name(f"Free{self.VERSION.state_name}"), ctypes.byref(state))
+
+
+#: The kinds of call specs on a state's handle, and their functions' names (less prefix and suffix).
+_STATE_CALLS = {"free_state": "Free", "get_state": "Get", "set_state": "Set"}
 
 
 def _python(batch: Batch, value):
