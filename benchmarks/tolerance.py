@@ -1,7 +1,7 @@
 """The step chosen for a tolerance (issue 24; docs/orchestrator.md, "Step control: measured").
 
-`python benchmarks/tolerance.py [--cpu N] [--repeat R] [--scenario-tolerances 1e-3 1e-4]`, after
-the test install. All in one invocation, pinned to one CPU:
+`python benchmarks/tolerance.py [--cpu N] [--repeat R] [--stop S] [--no-libcosim]
+[--scenario-tolerances 1e-3 1e-4]`, after the test install. All in one invocation, pinned to one CPU:
 
   1. The hover recovery (10 s) against quadcosim/verification/reference.py on each run's own
      points: the largest attitude error (phi, theta, psi), the macro steps (accepted, rejected,
@@ -10,15 +10,22 @@ the test install. All in one invocation, pinned to one CPU:
          1e-3 under the Jacobi that resolves direct feedthrough,
        - ours at the two fixed steps the issue names for 1e-4 rad: 0.25 ms held and 0.5 ms with
          ramps, Gauss-Seidel (the compiled kernel, when it builds),
-       - the step-doubling adaptive master at the scenario's rtol and atol.
+       - the step-doubling adaptive master at the scenario's rtol and atol,
+       - libcosim (libcosimpy; its fixed-step algorithm, Jacobi with values held) at the largest
+         step of LIBCOSIM_STEPS, halving from 0.25 ms, whose attitude error stays within 1e-4 rad
+         (tried from the largest down; its stepping loop's wall time the least of R runs, or of
+         one run when that one takes more than LIBCOSIM_ONE_RUN_S). `--no-libcosim` skips it.
      The targets: within 1e-4 rad in at most 2,500 steps, rejected included; a wall time at most
-     1/4 of the cheaper fixed step that meets 1e-4 rad here. The time inside the FMUs is given
-     beside it (the FMUs' own floor, whatever the master does).
+     1/4 of the cheaper fixed step that meets 1e-4 rad here, and at least 100x faster than
+     libcosim. Each is judged on the cheapest tolerance run of each master within 1e-4 rad. The
+     time inside the FMUs is given beside it (the FMUs' own floor, whatever the master does).
+     `--stop S` runs them over S [s] instead of 10 s, to try the benchmark quickly (its numbers are
+     not the issue's: it writes no file).
   2. The 14 built-in scenarios at each tolerance given, under both masters: the largest attitude
      error against the tolerance (within 2 TOL passes) and every group's error relative to the
      reference's largest magnitude of that group.
 
-Writes benchmarks/tolerance_results.json and prints the tables.
+Writes benchmarks/tolerance_results.json (over 10 s only) and prints the tables.
 """
 
 from __future__ import annotations
@@ -39,13 +46,15 @@ from quadcosim.orchestrator.runs.scenario import load_scenario  # noqa: E402
 from quadcosim.quadrotor import QUADROTOR  # noqa: E402
 from quadcosim.verification.convergence import max_errors  # noqa: E402
 from quadcosim.verification.tolerance import ATTITUDE, FACTOR, run_with_tolerance  # noqa: E402
-from quadcosim.verification.verify import group_errors, reference_for  # noqa: E402
+from quadcosim.verification.verify import GROUPS, reference_for  # noqa: E402
 
+from .libcosim_master import run_libcosim  # noqa: E402
 from .workload import SCENARIO, STOP  # noqa: E402
 
 TARGET_RAD = 1e-4
 TARGET_STEPS = 2500
 TARGET_RATIO = 0.25
+TARGET_LIBCOSIM = 100.0  # libcosim's wall time over ours, at least
 #: name -> the run's options (master, step, coupling, tolerance); hover recovery over STOP
 HOVER = {
     "tolerance 1e-3, Gauss-Seidel": dict(master="gauss-seidel", tolerance=1e-3),
@@ -60,21 +69,31 @@ HOVER = {
     "adaptive (step doubling)": dict(master="adaptive"),
 }
 FIXED = ("fixed 0.25 ms held, Gauss-Seidel", "fixed 0.5 ms ramps, Gauss-Seidel")
+#: libcosim's steps [s], tried from the largest down until one keeps within TARGET_RAD
+LIBCOSIM_STEPS = (2.5e-4, 1.25e-4, 6.25e-5, 3.125e-5, 1.5625e-5)
+LIBCOSIM_ONE_RUN_S = 30.0  # [s] a libcosim run longer than this is timed once, not repeated
 OUT = Path(__file__).resolve().parent / "tolerance_results.json"
 
 
-def hover_run(options: dict, repeat: int) -> dict:
-    """The hover recovery with `options`: its attitude error [rad], steps and least wall time [s]."""
+def attitude_error(p, time, columns: dict) -> float:
+    """The largest attitude error (phi, theta, psi) [rad] of the `columns` on `time` [s] against the
+    reference of the prepared run `p`."""
+    names = GROUPS[ATTITUDE]
+    return max(max_errors(columns, reference_for(p, time), names).values())
+
+
+def hover_run(options: dict, repeat: int, stop: float = STOP) -> dict:
+    """The hover recovery with `options` over `stop` [s]: its attitude error [rad], steps and least
+    wall time [s]."""
     scenario = load_scenario(SCENARIO, QUADROTOR)
     walls = []
     for _ in range(repeat):
-        p = prepare(scenario, RunOptions(stop=STOP, **options), None, QUADROTOR)
+        p = prepare(scenario, RunOptions(stop=stop, **options), None, QUADROTOR)
         result = execute(p)
         if not result.complete:
             raise RuntimeError(f"{options}: {result.error}")
         walls.append(result.outcome.wall_time_s)
-    columns = {"time": result.time, **result.columns}
-    error = group_errors(max_errors(columns, reference_for(p, result.time)))[ATTITUDE]
+    error = attitude_error(p, result.time, result.columns)
     o = result.outcome
     return {
         "options": options,
@@ -91,8 +110,50 @@ def hover_run(options: dict, repeat: int) -> dict:
     }
 
 
-def hover_verdicts(runs: dict[str, dict]) -> dict:
-    """The targets, judged on the measured runs."""
+def libcosim_run(step: float, stop: float) -> dict:
+    """libcosim's hover recovery at `step` [s] over `stop` [s]: its attitude error [rad] and its
+    stepping loop's wall time [s]."""
+    options = RunOptions(step=step, stop=stop, master="jacobi", coupling="constant")
+    p = prepare(load_scenario(SCENARIO, QUADROTOR), options, None, QUADROTOR)
+    run = run_libcosim(step=step, steps=round(stop / step))
+    time = run["series"]["phi"][0]
+    columns = {f"body.{name}": samples for name, (_, samples) in run["series"].items()}
+    return {"step_s": step, "attitude_error_rad": attitude_error(p, time, columns), "wall_s": run["loop_s"]}
+
+
+def libcosim_row(repeat: int, stop: float = STOP) -> dict:
+    """libcosim at the largest of LIBCOSIM_STEPS within TARGET_RAD, tried from the largest down:
+    its step [s] (None: no step of the list is within), attitude error [rad], steps, the least of
+    its wall times [s], and every step tried."""
+    tried = []
+    for step in LIBCOSIM_STEPS:
+        tried.append(libcosim_run(step, stop))
+        if tried[-1]["attitude_error_rad"] <= TARGET_RAD:
+            break
+    else:
+        return {"step_s": None, "reached": False, "tried": tried}
+    first = tried[-1]
+    walls = [first["wall_s"]]
+    if first["wall_s"] <= LIBCOSIM_ONE_RUN_S:
+        walls += [libcosim_run(first["step_s"], stop)["wall_s"] for _ in range(repeat - 1)]
+    return {
+        "step_s": first["step_s"],
+        "reached": True,
+        "attitude_error_rad": first["attitude_error_rad"],
+        "steps": round(stop / first["step_s"]),
+        "wall_s": min(walls),
+        "walls_s": walls,
+        "repeats": len(walls),
+        "repeats_why": (
+            f"one run: it takes more than {LIBCOSIM_ONE_RUN_S:g} s" if len(walls) < repeat else "as every row"
+        ),
+        "tried": tried,
+    }
+
+
+def hover_verdicts(runs: dict[str, dict], libcosim: dict | None = None) -> dict:
+    """The targets, judged on the measured runs (`libcosim`: its row, None when not run; its
+    verdicts are then None, as when it reaches 1e-4 rad at no step of its list)."""
     meeting = [name for name in FIXED if runs[name]["attitude_error_rad"] <= TARGET_RAD]
     cheaper = min(meeting, key=lambda n: runs[n]["wall_s"]) if meeting else None
     found = {"cheaper_fixed": cheaper}
@@ -109,6 +170,10 @@ def hover_verdicts(runs: dict[str, dict]) -> dict:
         }
         ratio = found[master]["wall_ratio_to_cheaper_fixed"]
         found[master]["time_target_met"] = ratio is not None and ratio <= TARGET_RATIO
+        theirs = libcosim["wall_s"] if libcosim and libcosim["reached"] else None
+        ratio = theirs / runs[best]["wall_s"] if theirs is not None and best else None
+        found[master]["libcosim_wall_ratio"] = ratio
+        found[master]["libcosim_target_met"] = None if ratio is None else ratio >= TARGET_LIBCOSIM
     return found
 
 
@@ -124,7 +189,7 @@ def scenario_runs(tolerance: float) -> list[dict]:
     return found
 
 
-def hover_table(runs: dict[str, dict]) -> str:
+def hover_table(runs: dict[str, dict], libcosim: dict | None = None) -> str:
     lines = [
         "| run | attitude error [rad] | steps | rejected | kept over TOL | wall [s] | inside FMUs [s] "
         "| checks |",
@@ -134,6 +199,17 @@ def hover_table(runs: dict[str, dict]) -> str:
         lines.append(
             f"| {name} | {r['attitude_error_rad']:.2e} | {r['steps']} | {r['rejected']} | "
             f"{r['over_tolerance']} | {r['wall_s']:.2f} | {r['inside_fmus_s']:.2f} | {r['verdict']} |"
+        )
+    if libcosim and libcosim["reached"]:
+        r = libcosim
+        lines.append(
+            f"| libcosim fixed {r['step_s'] * 1e3:g} ms held, Jacobi | {r['attitude_error_rad']:.2e} | "
+            f"{r['steps']} | 0 | - | {r['wall_s']:.2f} ({r['repeats']} runs) | - | - |"
+        )
+    elif libcosim:
+        lines.append(
+            f"| libcosim fixed, Jacobi: over 1e-4 rad down to {LIBCOSIM_STEPS[-1] * 1e3:g} ms "
+            "| - | - | - | - | - | - | - |"
         )
     return "\n".join(lines)
 
@@ -170,11 +246,19 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--scenario-tolerances", type=float, nargs="*", default=[1e-3], help="the 14 scenarios' tolerances"
     )
+    parser.add_argument(
+        "--stop",
+        type=float,
+        default=STOP,
+        help="the hover recovery's stop time [s] (default: 10; another is a quick try, not written)",
+    )
+    parser.add_argument("--no-libcosim", action="store_true", help="skip libcosim (minutes) for a quick run")
     args = parser.parse_args(argv)
     os.sched_setaffinity(0, {args.cpu})
-    hover = {name: hover_run(options, args.repeat) for name, options in HOVER.items()}
-    verdicts = hover_verdicts(hover)
-    print(hover_table(hover))
+    hover = {name: hover_run(options, args.repeat, args.stop) for name, options in HOVER.items()}
+    libcosim = None if args.no_libcosim else libcosim_row(args.repeat, args.stop)
+    verdicts = hover_verdicts(hover, libcosim)
+    print(hover_table(hover, libcosim))
     print(json.dumps(verdicts, indent=2))
     scenarios = {}
     for tolerance in args.scenario_tolerances:
@@ -184,12 +268,20 @@ def main(argv: list[str] | None = None) -> int:
     document = {
         "cpu": args.cpu,
         "repeat": args.repeat,
+        "stop_s": args.stop,
         "hover_recovery": hover,
-        "targets": {"attitude_rad": TARGET_RAD, "steps": TARGET_STEPS, "wall_ratio": TARGET_RATIO},
+        "libcosim": libcosim,
+        "targets": {
+            "attitude_rad": TARGET_RAD,
+            "steps": TARGET_STEPS,
+            "wall_ratio": TARGET_RATIO,
+            "libcosim_wall_ratio": TARGET_LIBCOSIM,
+        },
         "verdicts": verdicts,
         "scenarios": scenarios,
     }
-    OUT.write_text(json.dumps(document, indent=2) + "\n")
+    if args.stop == STOP:  # a quick try's numbers are not the issue's: they do not replace the file's
+        OUT.write_text(json.dumps(document, indent=2) + "\n")
     return 0
 
 
