@@ -177,11 +177,16 @@ def test_the_hover_recovery_with_a_tolerance_settles_and_passes_its_checks():
     assert result.outcome.steps + result.outcome.rejected_steps <= 2500
 
 
-def test_under_jacobi_the_stability_guard_keeps_the_step_below_its_own_period_oscillation():
+@pytest.mark.parametrize("feedthrough", ["lag", "resolve"])
+def test_under_jacobi_the_stability_guard_keeps_the_step_below_its_own_period_oscillation(feedthrough):
     # without the guard the step keeps returning to Jacobi's stability limit, where a voltage
-    # reverses every step: 262 rejected steps and 245 kept over the tolerance (19 and 3 with it)
-    result = quadcosim.run("hover-recovery", master="jacobi", tolerance=1e-3)
+    # reverses every step: 262 rejected steps and 245 kept over the tolerance (19 and 3 with it);
+    # without its memory of the step that oscillated, the ceiling came back to it every 12 steps and
+    # the settled voltages chattered: 0.39 V (lag) and 1.0 V (resolve) of total variation over the
+    # last 5 s, where the checks allow 1e-3 V
+    result = quadcosim.run("hover-recovery", master="jacobi", feedthrough=feedthrough, tolerance=1e-3)
     assert result.complete and result.outcome.rejected_steps < 100 and result.outcome.over_tolerance < 50
+    assert result.verdict == "PASS", [c.line() for c in result.checks if c.verdict != "PASS"]
 
 
 def test_a_tolerance_takes_ramps_unless_a_coupling_is_given():

@@ -484,11 +484,16 @@ PI = (0.7, 0.4)
 #: The stability guard: a connection whose scaled change (y_k+1 - y_k) / s, above ZIGZAG_FLOOR TOL,
 #: reverses sign ZIGZAG kept steps in a row oscillates at the step's own period (the coupling is
 #: unstable at that step): the steps are held below BACK_OFF times it, a ceiling that rises by
-#: RELAX a kept step.
+#: RELAX a kept step, but never above UNDER times the step that oscillated last, a memory that fades
+#: by FORGET a kept step (twice as far in 1,400 steps), so that a limit that moved is found again.
+#: Without the memory the ceiling came back to the unstable step every 12 steps, and Jacobi's
+#: settled voltages chattered (0.39 V of total variation over the hover recovery's last 5 s).
 ZIGZAG_FLOOR = 1e-3
 ZIGZAG = 3
 BACK_OFF = 0.8
 RELAX = 1.02
+UNDER = 0.9
+FORGET = 1.0005
 
 
 class Tolerance(Algorithm):
@@ -559,6 +564,7 @@ class Tolerance(Algorithm):
         self.rollback = all(n.slave.info.can_get_and_set_state for n in nodes)
         self.snapshot = Snapshot(nodes) if self.rollback else None
         self.ceiling = self.max_step  # the stability guard's
+        self.unstable = math.inf  # the step it saw oscillate last, faded
         self.previous = self.excess = 1.0  # the PI control's (`_try`)
         self.signs = np.zeros(len(self.indicator))  # of each link's last change that counted
         self.zigzag = np.zeros(len(self.indicator), dtype=int)  # its reversals in a row
@@ -578,6 +584,7 @@ class Tolerance(Algorithm):
             "over": self.over,
             "defects": self.indicator.state(),
             "ceiling": self.ceiling,
+            "unstable": self.unstable,
             "previous": self.previous,
             "signs": self.signs.copy(),
             "zigzag": self.zigzag.copy(),
@@ -654,17 +661,20 @@ class Tolerance(Algorithm):
     def _guard(self, span: float) -> None:
         """The stability guard after a kept step of `span`: a step-period oscillation of a
         connection (its change reversing sign ZIGZAG steps in a row) sets the ceiling below the
-        step, which otherwise rises again; the next step stays under it."""
+        step, which otherwise rises again, under the step that oscillated last (faded); the next
+        step stays under it."""
         counted = np.abs(self.changes) > ZIGZAG_FLOOR * self.tolerance
         signs = np.where(counted, np.sign(self.changes), 0.0)
         reversed_ = counted & (signs == -self.signs)
         self.zigzag = np.where(reversed_, self.zigzag + 1, np.where(counted, 0, self.zigzag))
         self.signs = np.where(counted, signs, self.signs)
         if self.zigzag.size and self.zigzag.max() >= ZIGZAG:
+            self.unstable = span
             self.ceiling = max(self.min_step, BACK_OFF * span)
             self.zigzag[:] = 0
         else:
-            self.ceiling = min(self.max_step, self.ceiling * RELAX)
+            self.unstable *= FORGET
+            self.ceiling = min(self.max_step, self.ceiling * RELAX, UNDER * self.unstable)
         self.h = min(self.h, self.ceiling)
 
 

@@ -165,7 +165,8 @@ typedef struct { QC_COPY(DECLARE, _) } qc_copy;
 /* The step controller of algorithm.Tolerance (qc_tolerate): its constants, the links it reads, its
    snapshot and its state, which kernel.py copies from the Tolerance before a call and back after. */
 #define QC_CONTROL(X, s)                                                                               \
-    /* the constants: algorithm.py's SAFETY, GROW, SHRINK, PI, ZIGZAG_FLOOR, ZIGZAG, BACK_OFF, RELAX */ \
+    /* the constants: algorithm.py's SAFETY, GROW, SHRINK, PI, ZIGZAG_FLOOR, ZIGZAG, BACK_OFF, RELAX,  \
+       UNDER, FORGET */                                                                                \
     X(s, double, tolerance)                                                                            \
     X(s, double, safety)                                                                               \
     X(s, double, grow)                                                                                 \
@@ -176,6 +177,8 @@ typedef struct { QC_COPY(DECLARE, _) } qc_copy;
     X(s, int64_t, zigzag_limit)                                                                        \
     X(s, double, back_off)                                                                             \
     X(s, double, relax)                                                                                \
+    X(s, double, under)                                                                                \
+    X(s, double, forget)                                                                               \
     X(s, double, min_step)                                                                             \
     X(s, double, max_step)                                                                             \
     /* the indicator's links, room for their copy (a rejected step leaves no trace), their orders */  \
@@ -193,6 +196,7 @@ typedef struct { QC_COPY(DECLARE, _) } qc_copy;
     X(s, double, limit)           /* the latest time to reach (Tolerance.do_step's) [s] */            \
     X(s, double, h)                                                                                    \
     X(s, double, ceiling)                                                                              \
+    X(s, double, unstable)                                                                             \
     X(s, double, previous)                                                                             \
     X(s, double, excess)                                                                               \
     X(s, double *, signs)         /* per link */                                                       \
@@ -585,10 +589,15 @@ static void guard(qc_control *c, double span) {
     for (int64_t i = 0; i < c->n_links; i++)
         if (c->zigzag[i] > top) top = c->zigzag[i];
     if (c->n_links && top >= c->zigzag_limit) {
+        c->unstable = span;
         c->ceiling = c->back_off * span > c->min_step ? c->back_off * span : c->min_step;
         for (int64_t i = 0; i < c->n_links; i++) c->zigzag[i] = 0;
     } else {
-        c->ceiling = c->ceiling * c->relax < c->max_step ? c->ceiling * c->relax : c->max_step;
+        c->unstable *= c->forget;
+        double ceiling = c->max_step;
+        if (c->ceiling * c->relax < ceiling) ceiling = c->ceiling * c->relax;
+        if (c->under * c->unstable < ceiling) ceiling = c->under * c->unstable;
+        c->ceiling = ceiling;
     }
     if (c->ceiling < c->h) c->h = c->ceiling;
 }

@@ -57,7 +57,19 @@ from ..compiled import build_library
 from ..errors import UserError
 from ..fmi.instance import CallSpec
 from ..systems.coupling import Moves
-from .algorithm import BACK_OFF, GROW, PI, RELAX, SAFETY, SHRINK, ZIGZAG, ZIGZAG_FLOOR, Tolerance
+from .algorithm import (
+    BACK_OFF,
+    FORGET,
+    GROW,
+    PI,
+    RELAX,
+    SAFETY,
+    SHRINK,
+    UNDER,
+    ZIGZAG,
+    ZIGZAG_FLOOR,
+    Tolerance,
+)
 from .defects import AMPLITUDE, PERIOD, Link
 from .layout import LayoutMismatch, check_layout, read_layout
 from .observer import Recorder
@@ -175,6 +187,8 @@ class Control(ctypes.Structure):
         ("zigzag_limit", ctypes.c_int64),
         ("back_off", ctypes.c_double),
         ("relax", ctypes.c_double),
+        ("under", ctypes.c_double),
+        ("forget", ctypes.c_double),
         ("min_step", ctypes.c_double),
         ("max_step", ctypes.c_double),
         ("links", ctypes.c_void_p),
@@ -189,6 +203,7 @@ class Control(ctypes.Structure):
         ("limit", ctypes.c_double),
         ("h", ctypes.c_double),
         ("ceiling", ctypes.c_double),
+        ("unstable", ctypes.c_double),
         ("previous", ctypes.c_double),
         ("excess", ctypes.c_double),
         ("signs", ctypes.c_void_p),
@@ -427,6 +442,7 @@ class ToleranceKernel(Kernel):
         c.tolerance, c.safety, c.grow, c.shrink = tolerance.tolerance, SAFETY, GROW, SHRINK
         c.pi_now, c.pi_before = PI
         c.zigzag_floor, c.zigzag_limit, c.back_off, c.relax = ZIGZAG_FLOOR, ZIGZAG, BACK_OFF, RELAX
+        c.under, c.forget = UNDER, FORGET
         c.min_step, c.max_step = tolerance.min_step, tolerance.max_step
         c.links, c.kept, c.n_links = _address(indicator.links), _address(self._kept_links), n
         c.orders = _address(self._orders)
@@ -438,13 +454,13 @@ class ToleranceKernel(Kernel):
 
     def _steps(self, limit: float) -> int:
         tolerance, c = self.algorithm, self.control
-        c.limit, c.h, c.ceiling = limit, tolerance.h, tolerance.ceiling
+        c.limit, c.h, c.ceiling, c.unstable = limit, tolerance.h, tolerance.ceiling, tolerance.unstable
         c.previous, c.excess = tolerance.previous, tolerance.excess
         c.rejected, c.over = tolerance.rejected_steps, tolerance.over
         self._signs_view[:] = tolerance.signs
         self._zigzag_view[:] = tolerance.zigzag
         status = self._dll.qc_tolerate(self.run, c)
-        tolerance.h, tolerance.ceiling = c.h, c.ceiling
+        tolerance.h, tolerance.ceiling, tolerance.unstable = c.h, c.ceiling, c.unstable
         tolerance.previous, tolerance.excess = c.previous, c.excess
         tolerance.rejected_steps, tolerance.over = c.rejected, c.over
         tolerance.signs = self._signs_view.copy()
