@@ -3,8 +3,11 @@
 
 Each run is compared with the monolithic reference on its own communication points. The attitude
 error is judged against the tolerance: within 2 TOL passes (the target of docs/orchestrator.md, step
-control); each group's largest error is also given relative to the reference's largest magnitude of
-that group, so that the states can be read against the same relative tolerance.
+control); each group's largest error is also given relative to its scale, so that the states can be
+read against the same relative tolerance. The scale is the coupling indicator's (defects.py): per
+variable the larger of its declared nominal (FMI's default 1) and the reference's largest |value|,
+the largest of the group's. A state that stays near 0 (the position of a pure yaw rotation, 1e-12
+m) is not judged relative to its own round-off.
 """
 
 from __future__ import annotations
@@ -34,7 +37,8 @@ class ToleranceRun:
     Attributes:
         master: "gauss-seidel" or "jacobi".
         errors: group -> its largest absolute error [its unit].
-        relative: group -> that error over the reference's largest |value| of the group.
+        relative: group -> that error over the group's scale (the largest of its variables'
+            max(nominal, largest |reference|)).
         steps: the accepted macro steps.
         rejected: the rejected ones (retried).
         over: the steps kept over the tolerance.
@@ -72,14 +76,22 @@ def run_with_tolerance(scenario, master: str, tolerance: float, stop: float | No
     run = cosimulate(scenario, master, stop=stop, checked=checked, tolerance=tolerance)
     reference = reference_for(run.prepared, run.columns["time"])
     errors = group_errors(max_errors(run.columns, reference))
+    infos = run.prepared.checked.infos
     relative = {}
     for group, names in GROUPS.items():
-        size = max(float(np.max(np.abs(reference[name]))) for name in names)
-        relative[group] = errors[group] / size if size > 0 else errors[group]
+        size = max(max(_nominal(infos, name), float(np.max(np.abs(reference[name])))) for name in names)
+        relative[group] = errors[group] / size
     o = run.result.outcome
     return ToleranceRun(
         master, errors, relative, o.steps, o.rejected_steps, o.over_tolerance, o.wall_time_s, o.step_control
     )
+
+
+def _nominal(infos: dict, name: str) -> float:
+    """The declared nominal of variable `name` ("instance.variable") of the FMUs `infos`, else 1."""
+    instance, variable = name.split(".", 1)
+    nominal = infos[instance].variables[variable].nominal
+    return 1.0 if nominal is None else nominal
 
 
 def verify_tolerance(name: str | Path, tolerance: float, masters=MASTERS, stop: float | None = None):

@@ -2,7 +2,8 @@
 step chosen for the tolerance, against the reference on the run's own points.
 
 An error measured on another grid than the run's, a group's relative error over the wrong
-magnitude, or a verdict that ignores the factor 2 fails here.
+scale (the reference's largest |value| without the nominal's floor, or the nominal alone), or a
+verdict that ignores the factor 2 fails here.
 """
 
 from __future__ import annotations
@@ -29,8 +30,13 @@ def test_a_run_with_a_tolerance_is_judged_on_its_own_points_against_the_referenc
     reference = reference_for(run.prepared, time)
     theta = np.abs(run.columns["body.theta"] - reference["body.theta"]).max()
     assert judged.errors[ATTITUDE] >= theta > 0
+    # the scale is the indicator's, max(nominal, largest |reference|): the undeclared nominal (1)
+    # for the angles (theta reaches 0.05 rad), the reference for the rotor speeds (hundreds of rad/s)
     largest = max(np.abs(reference[f"body.{a}"]).max() for a in ("phi", "theta", "psi"))
-    assert judged.relative[ATTITUDE] == pytest.approx(judged.errors[ATTITUDE] / largest)
+    assert largest < 1 and judged.relative[ATTITUDE] == judged.errors[ATTITUDE]
+    speeds = "rotor speeds [rad/s]"
+    fastest = max(np.abs(reference[f"propulsion.w{i}"]).max() for i in range(1, 5))
+    assert fastest > 1 and judged.relative[speeds] == pytest.approx(judged.errors[speeds] / fastest)
     assert judged.within(1e-3) and not judged.within(judged.errors[ATTITUDE] / (FACTOR * 1.01))
     assert judged.steps == run.result.outcome.steps and "rejected and retried" in judged.step_control
 
