@@ -20,7 +20,8 @@ def cmd_verify(args) -> int:
     if args.tolerance is not None:
         return _verify_tolerance(args, out)
     try:
-        result = verify(args.scenario, stop=args.stop, coupling=args.coupling, feedthrough=args.feedthrough)
+        coupling = args.coupling or "constant"
+        result = verify(args.scenario, stop=args.stop, coupling=coupling, feedthrough=args.feedthrough)
     except RunError as error:
         print(f"quadcosim: verify failed: {error}", file=sys.stderr)
         return 1
@@ -37,7 +38,8 @@ def _verify_tolerance(args, out) -> int:
     from ..verification.tolerance import tolerance_table, verify_tolerance, write_tolerance
 
     try:
-        scenario, runs = verify_tolerance(args.scenario, args.tolerance, stop=args.stop)
+        how = dict(stop=args.stop, coupling=args.coupling, feedthrough=args.feedthrough)
+        scenario, runs = verify_tolerance(args.scenario, args.tolerance, **how)
     except RunError as error:
         print(f"quadcosim: verify failed: {error}", file=sys.stderr)
         return 1
@@ -68,9 +70,8 @@ def add_verify_parser(subparsers) -> argparse.ArgumentParser:
     p.add_argument(
         "--coupling",
         choices=("constant", "derivatives"),
-        default="constant",
         help="how the co-simulations pass values: held over each step, or as ramps where both FMUs "
-        "can (docs/orchestrator.md, couplings; default: constant)",
+        "can (docs/orchestrator.md, couplings; default: constant, derivatives with --tolerance)",
     )
     p.add_argument(
         "--feedthrough",

@@ -44,6 +44,7 @@ class ToleranceRun:
         over: the steps kept over the tolerance.
         wall_time_s: the stepping loop's wall time [s].
         step_control: how a step over the tolerance was handled.
+        coupling: how the values crossed the connections ("constant" or "derivatives").
     """
 
     master: str
@@ -54,13 +55,22 @@ class ToleranceRun:
     over: int
     wall_time_s: float
     step_control: str
+    coupling: str
 
     def within(self, tolerance: float) -> bool:
         """The attitude error is within FACTOR x `tolerance`."""
         return self.errors[ATTITUDE] <= FACTOR * tolerance
 
 
-def run_with_tolerance(scenario, master: str, tolerance: float, stop: float | None = None, checked=None):
+def run_with_tolerance(
+    scenario,
+    master: str,
+    tolerance: float,
+    stop: float | None = None,
+    checked=None,
+    coupling: str | None = None,
+    feedthrough: str | None = None,
+):
     """One master's run of `scenario` with `tolerance`, against the reference on its own points.
 
     Parameters:
@@ -69,11 +79,14 @@ def run_with_tolerance(scenario, master: str, tolerance: float, stop: float | No
         tolerance: the tolerance.
         stop: the stop time [s] (default: the scenario's).
         checked: the system (default: the scenario's).
+        coupling: "constant" or "derivatives" (default: the run's choice, derivatives).
+        feedthrough: Jacobi's "lag" or "resolve" (default: the scenario's, else lag).
 
     Returns:
         The ToleranceRun.
     """
-    run = cosimulate(scenario, master, stop=stop, checked=checked, tolerance=tolerance)
+    how = dict(stop=stop, checked=checked, coupling=coupling, feedthrough=feedthrough, tolerance=tolerance)
+    run = cosimulate(scenario, master, **how)
     reference = reference_for(run.prepared, run.columns["time"])
     errors = group_errors(max_errors(run.columns, reference))
     infos = run.prepared.checked.infos
@@ -83,7 +96,15 @@ def run_with_tolerance(scenario, master: str, tolerance: float, stop: float | No
         relative[group] = errors[group] / size
     o = run.result.outcome
     return ToleranceRun(
-        master, errors, relative, o.steps, o.rejected_steps, o.over_tolerance, o.wall_time_s, o.step_control
+        master,
+        errors,
+        relative,
+        o.steps,
+        o.rejected_steps,
+        o.over_tolerance,
+        o.wall_time_s,
+        o.step_control,
+        run.prepared.coupling,
     )
 
 
@@ -94,7 +115,14 @@ def _nominal(infos: dict, name: str) -> float:
     return 1.0 if nominal is None else nominal
 
 
-def verify_tolerance(name: str | Path, tolerance: float, masters=MASTERS, stop: float | None = None):
+def verify_tolerance(
+    name: str | Path,
+    tolerance: float,
+    masters=MASTERS,
+    stop: float | None = None,
+    coupling: str | None = None,
+    feedthrough: str | None = None,
+):
     """Scenario `name` with `tolerance` under each master against the reference.
 
     Parameters:
@@ -102,13 +130,16 @@ def verify_tolerance(name: str | Path, tolerance: float, masters=MASTERS, stop: 
         tolerance: the tolerance.
         masters: the masters (default: Gauss-Seidel and Jacobi).
         stop: the stop time [s] (default: the scenario's).
+        coupling: "constant" or "derivatives" (default: the run's choice, derivatives).
+        feedthrough: Jacobi's "lag" or "resolve" (default: the scenario's, else lag).
 
     Returns:
         (the scenario, its ToleranceRun per master).
     """
     scenario = load_scenario(name, QUADROTOR)
     checked = load_system(RunOptions(), QUADROTOR, scenario)
-    return scenario, [run_with_tolerance(scenario, m, tolerance, stop, checked) for m in masters]
+    runs = [run_with_tolerance(scenario, m, tolerance, stop, checked, coupling, feedthrough) for m in masters]
+    return scenario, runs
 
 
 def tolerance_table(scenario, tolerance: float, runs: list[ToleranceRun]) -> str:
@@ -125,7 +156,7 @@ def tolerance_table(scenario, tolerance: float, runs: list[ToleranceRun]) -> str
         f"Largest error against the reference with tolerance {tolerance:g} (relative in parentheses)",
         markdown_table(header, rows),
     ]
-    return "\n\n".join(lines + [f"{r.master}: {r.step_control}" for r in runs])
+    return "\n\n".join(lines + [f"{r.master} (coupling {r.coupling}): {r.step_control}" for r in runs])
 
 
 def write_tolerance(scenario, tolerance: float, runs: list[ToleranceRun], out_dir: Path) -> Path:

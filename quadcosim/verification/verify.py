@@ -77,13 +77,14 @@ def cosimulate(
     step: float | None = None,
     stop: float | None = None,
     checked=None,
-    coupling: str = "constant",
+    coupling: str | None = None,
     feedthrough: str | None = None,
     tolerance: float | None = None,
 ) -> Run:
     """One co-simulation, in memory; RunError when it did not complete. `feedthrough` is that of a
-    Jacobi master (the others always resolve it); with a tolerance its step is chosen, the coupling
-    derivatives."""
+    Jacobi master (the others always resolve it); with a tolerance its step is chosen. `coupling`
+    None is the run's own choice, as for `quadcosim run`: derivatives with a tolerance, else
+    constant."""
     feedthrough = feedthrough if master == "jacobi" else None
     options = RunOptions(
         step=step, stop=stop, master=master, coupling=coupling, feedthrough=feedthrough, tolerance=tolerance

@@ -39,6 +39,9 @@ def test_a_run_with_a_tolerance_is_judged_on_its_own_points_against_the_referenc
     assert fastest > 1 and judged.relative[speeds] == pytest.approx(judged.errors[speeds] / fastest)
     assert judged.within(1e-3) and not judged.within(judged.errors[ATTITUDE] / (FACTOR * 1.01))
     assert judged.steps == run.result.outcome.steps and "rejected and retried" in judged.step_control
+    assert judged.coupling == run.prepared.coupling == "derivatives"  # the run's own choice
+    held = run_with_tolerance(scenario, "gauss-seidel", 1e-3, stop=1.0, coupling="constant")
+    assert held.coupling == "constant" and held.steps > judged.steps  # a held value's defect is O(H)
 
 
 def test_the_cli_prints_each_master_and_writes_the_json(tmp_path):
