@@ -1,13 +1,18 @@
 """FMU state: saving, stepping, restoring and stepping again reproduces the trajectory bit for bit,
-in the same instance, from the serialized bytes, and in a fresh instance; reset returns to the
-start values."""
+in the same instance, from the serialized bytes, and in a fresh instance; a saved state shares
+nothing the instance changes afterwards; reset returns to the start values."""
 
+import json
 import math
 
 import pytest
 
 from quadcosim.fmus.build import ensure_built
-from tests.support.fmus_host import OK, Instance
+from quadcosim.fmus.slaves.controller import Controller
+from quadcosim.fmus.slaves.propulsion import Propulsion
+from quadcosim.fmus.slaves.rigid_body import RigidBody
+from tests.support.fmus_host import DISCARD, OK, Instance
+from tests.support.twins import PythonSlave
 
 
 @pytest.fixture(scope="module")
@@ -73,6 +78,77 @@ def test_restoring_a_state_reproduces_the_trajectory_bit_for_bit(fmus, name):
     assert fresh.get(*values) == list(values.values())
     assert trajectory(fresh, inputs, SAVED_AT, STOP) == reference
     fresh.free()
+
+
+@pytest.mark.parametrize("name", list(CASES))
+def test_states_of_other_parameters_restored_in_turn_rebuild_the_physics(fmus, name):
+    values, inputs = CASES[name]
+    configured = Instance(fmus[name])
+    configured.initialize(**values)
+    trajectory(configured, inputs, 0, SAVED_AT)
+    state = configured.fmu.getFMUstate()
+    other = configured.fmu.serializeFMUstate(state)
+    configured.fmu.freeFMUstate(state)
+    expected_other = trajectory(configured, inputs, SAVED_AT, STOP)
+    configured.free()
+
+    fmu = Instance(fmus[name], "fresh")
+    fmu.initialize()
+    trajectory(fmu, inputs, 0, SAVED_AT)
+    own = fmu.fmu.getFMUstate()
+    expected_own = trajectory(fmu, inputs, SAVED_AT, STOP)
+    other = fmu.fmu.deSerializeFMUstate(other)
+    for _ in range(2):  # each restore changes the parameters: the physics objects must follow
+        fmu.fmu.setFMUstate(other)
+        assert trajectory(fmu, inputs, SAVED_AT, STOP) == expected_other
+        fmu.fmu.setFMUstate(own)
+        assert trajectory(fmu, inputs, SAVED_AT, STOP) == expected_own
+    fmu.fmu.freeFMUstate(other)
+    fmu.fmu.freeFMUstate(own)
+    fmu.free()
+
+
+#: A Real input of each FMU, which a non-finite value makes a pending error (in `errors`, changed in place)
+BAD_INPUT = {"Propulsion": "V1", "RigidBody": "w1", "Controller": "phi"}
+
+
+@pytest.mark.parametrize("name", list(CASES))
+def test_an_error_made_after_a_save_or_a_restore_is_not_in_the_state(fmus, name):
+    values, inputs = CASES[name]
+    fmu = Instance(fmus[name])
+    fmu.initialize(**values)
+    trajectory(fmu, inputs, 0, SAVED_AT)
+    state = fmu.fmu.getFMUstate()
+    t = fmu.time
+    assert fmu.step(H) == OK
+    expected = fmu.outputs()
+    for _ in range(3):  # an error after the save, then after each restore of the same state
+        fmu.set(**{BAD_INPUT[name]: math.nan})
+        assert fmu.step(H, t=t) == DISCARD  # pending in the instance
+        fmu.fmu.setFMUstate(state)
+        assert fmu.step(H, t=t) == OK  # not in the state
+        assert fmu.outputs() == expected
+    fmu.fmu.freeFMUstate(state)
+    fmu.free()
+
+
+@pytest.mark.parametrize("cls", [Propulsion, RigidBody, Controller])
+def test_a_saved_state_holds_immutable_values_and_serializes_its_names_alone(cls):
+    """A state is a shallow copy of the instance's attributes: a snapshot only while every saved
+    value is immutable, but the pending errors, which it copies."""
+    slave = PythonSlave(cls).slave
+    slave.do_step(0.0, H)
+    slave.errors["something"] = "pending"
+    state = slave._get_fmu_state()
+    assert state["errors"] == slave.errors and state["errors"] is not slave.errors
+    for name in slave._saved_names:
+        if name != "errors":
+            hash(state[name])  # TypeError for a list, a dict, a set: shared with the live instance
+    serialized = cls._fmu_state_to_bytes(state)
+    assert list(json.loads(serialized)) == list(slave._saved_names)
+    restored = cls._fmu_state_from_bytes(serialized)
+    assert [restored[name] for name in slave._saved_names] == [state[name] for name in slave._saved_names]
+    assert cls._fmu_state_to_bytes(restored) == serialized
 
 
 @pytest.mark.parametrize("name", list(CASES))

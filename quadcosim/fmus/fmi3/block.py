@@ -10,7 +10,8 @@ does not pass on, Block makes up for:
   no setup_experiment call): the slave takes the first doStep's communication point as its start;
 - the slave's messages (pythonfmu 0.7.0's LogMsg, which pythonfmu3's library cannot read) are
   handed on as pythonfmu3's after every call;
-- `time`, the independent variable FMI 3.0 requires, is read as the slave's time and cannot be set.
+- `time`, the independent variable FMI 3.0 requires, is read as the slave's time and cannot be set;
+- the FMU state is the slave's, serialized by the slave's class (pythonfmu3's would dump it all).
 
 A script makes the FMU's class `class Propulsion(Block, Fmi3Slave): slave = ...`, with Fmi3Slave
 written among the bases: pythonfmu3 finds the class by that text (docs/fmus.md).
@@ -80,6 +81,14 @@ class Block:
     def _set_fmu_state(self, state: dict) -> None:
         self.started = True
         return self._passed(self.inner._set_fmu_state(state))
+
+    @classmethod
+    def _fmu_state_to_bytes(cls, state: dict) -> bytes:
+        return cls.slave._fmu_state_to_bytes(state)  # the slave's state is its own to serialize
+
+    @classmethod
+    def _fmu_state_from_bytes(cls, state: bytes) -> dict:
+        return cls.slave._fmu_state_from_bytes(state)
 
     # -- values --------------------------------------------------------------------------------
     def get_float64(self, vrs: list[int]) -> list[float]:

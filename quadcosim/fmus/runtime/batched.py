@@ -15,7 +15,7 @@ from operator import attrgetter
 from pythonfmu import Integer, Real
 
 
-def _values_of(names: list[str]) -> Callable[[object], tuple]:
+def values_of(names: list[str]) -> Callable[[object], tuple]:
     """A function of a slave: the values of its attributes `names`, as a tuple."""
     if len(names) == 1:
         name = names[0]
@@ -44,7 +44,7 @@ class BatchedAccess:
             checked = any(spec.check is not None for spec in specs)
             checks = tuple(spec.check for spec in specs) if checked else ()  # () when none is checked
             batch = (
-                _values_of(names),
+                values_of(names),
                 any(spec.causality == "output" for spec in specs),
                 (tuple(names), checks) if inputs else None,
             )
