@@ -206,6 +206,7 @@ class Instance:
         self._rate_calls: tuple = ()
         self._derivative_calls: tuple = ()
         self._texts: tuple = ()  # the String outputs' buffers
+        self._state_functions: dict[str, tuple] = {}  # "Get", "Set", "Free" -> (FMU state function, name)
 
     # -- what a version does its own way --------------------------------------------------------
     def _instantiate(self) -> None:
@@ -549,7 +550,7 @@ class Instance:
             The state's handle.
         """
         state = self.VERSION.state() if state is None else state
-        self._call(self.VERSION.name(f"Get{self.VERSION.state_name}"), ctypes.byref(state))
+        self._state_call("Get", (ctypes.byref(state),))
         return state
 
     def set_state(self, state, time: float) -> None:
@@ -559,7 +560,7 @@ class Instance:
             state: the state's handle.
             time: the time it was saved at [s].
         """
-        self._call(self.VERSION.name(f"Set{self.VERSION.state_name}"), state)
+        self._state_call("Set", (state,))
         self.time = time
 
     def free_state(self, state) -> None:
@@ -570,7 +571,16 @@ class Instance:
         """
         alive = self._component is not None and not self.dead and self._fmu.unzipDirectory not in _FATAL
         if alive and state:
-            self._call(self.VERSION.name(f"Free{self.VERSION.state_name}"), ctypes.byref(state))
+            self._state_call("Free", (ctypes.byref(state),))
+
+    def _state_call(self, verb: str, args: tuple) -> None:
+        """fmi<n><verb>FMUstate (FMUState) with `args`: Get, Set or Free, the function looked up at
+        its first call (a rollback makes them at every step; an FMU without them is never asked)."""
+        found = self._state_functions.get(verb)
+        if found is None:
+            name = self.VERSION.name(f"{verb}{self.VERSION.state_name}")
+            found = self._state_functions[verb] = (getattr(self._dll, name), name)
+        self._checked(found[0], args, found[1])
 
 
 def _python(batch: Batch, value):
