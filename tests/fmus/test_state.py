@@ -108,6 +108,32 @@ def test_states_of_other_parameters_restored_in_turn_rebuild_the_physics(fmus, n
     fmu.free()
 
 
+def test_a_build_at_initialization_after_a_restore_is_known_to_the_next_restore(fmus):
+    """The physics objects are those of the parameters a restore compares with, whichever call
+    built them last: here exitInitializationMode, after a restore of a state from before it."""
+    values, inputs = CASES["RigidBody"]
+    fmu = Instance(fmus["RigidBody"])
+    fmu.fmu.setupExperiment(startTime=0.0)
+    before_start = fmu.fmu.getFMUstate()
+    fmu.set(**values, m=0.7)
+    fmu.fmu.enterInitializationMode()
+    fmu.fmu.exitInitializationMode()
+    trajectory(fmu, inputs, 0, SAVED_AT)
+    state = fmu.fmu.getFMUstate()
+    expected = trajectory(fmu, inputs, SAVED_AT, STOP)
+    fmu.fmu.setFMUstate(state)
+    assert trajectory(fmu, inputs, SAVED_AT, STOP) == expected
+    fmu.fmu.setFMUstate(before_start)
+    fmu.set(m=0.8)  # another body, built at initialization
+    fmu.fmu.enterInitializationMode()
+    fmu.fmu.exitInitializationMode()
+    fmu.fmu.setFMUstate(state)  # m = 0.7 again: the body must be rebuilt
+    assert trajectory(fmu, inputs, SAVED_AT, STOP) == expected
+    fmu.fmu.freeFMUstate(state)
+    fmu.fmu.freeFMUstate(before_start)
+    fmu.free()
+
+
 #: A Real input of each FMU, which a non-finite value makes a pending error (in `errors`, changed in place)
 BAD_INPUT = {"Propulsion": "V1", "RigidBody": "w1", "Controller": "phi"}
 

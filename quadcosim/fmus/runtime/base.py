@@ -47,7 +47,8 @@ class SlaveBase(BatchedAccess, Derivatives, SavedState, Lifecycle, CheckedValues
     feedthrough = False
 
     def build(self) -> None:
-        """Make the physics objects from the parameters (at initialization and after a restore)."""
+        """Make the physics objects from the parameters alone, objects no step changes (at
+        initialization, and after a restore that changes the parameters: state.py)."""
 
     def evaluate(self) -> None:
         """Compute the outputs from the current values, without advancing time."""

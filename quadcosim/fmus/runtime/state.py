@@ -15,6 +15,8 @@ immutable too. Serialized, a state is its saved names alone, as JSON.
 
 A restore rebuilds the physics objects from the restored parameters (`build`), unless they are
 already those of these very parameter values: built from the same objects, hence the same bits.
+That holds because `build` reads the parameters alone and no step changes what it made, and every
+build goes through `_build`, which records the parameters it was made from.
 """
 
 from __future__ import annotations
@@ -63,7 +65,7 @@ class SavedState:
 
     def _build(self) -> None:
         """`build`, unless the physics objects were built from the very objects the parameters
-        hold now (so from the same values, bit for bit): `build` reads the parameters alone."""
+        hold now (so from the same values, bit for bit)."""
         values = self._parameter_values(self)
         if self._built_from is None or any(map(is_not, values, self._built_from)):
             self._built_from = None  # until the build succeeds

@@ -67,7 +67,7 @@ class CheckedValues:
     def _refresh(self) -> None:
         def refresh():
             if not self.initialized:
-                self.build()
+                self._build()  # state.py: known to the next restore
             self.evaluate()
 
         self._guarded("evaluation", refresh)
