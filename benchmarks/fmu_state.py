@@ -23,9 +23,10 @@ class for its measurement; "after" is the FMU's own. Both are measured in one pr
 FMUs, in turn. The file also says whether both serialize a state to the same bytes and whether a
 restore by each steps on to the same outputs, bit for bit.
 
-Then the hover recovery with `tolerance=1e-4` (the tolerance master, Gauss-Seidel) runs K times
-under each, in turn: the best stepping time (Outcome.wall_time_s), the time inside the FMUs at
-that run, and whether both give the same results (a SHA-256 of the time and every column).
+Then the hover recovery with `tolerance=1e-4` (the tolerance master, Gauss-Seidel) and with the
+step-doubling adaptive master (which rejects more) runs K times under each, in turn: the best
+stepping time (Outcome.wall_time_s), the time inside the FMUs at that run, and whether both give
+the same results (a SHA-256 of the time and every column).
 
 Writes benchmarks/fmu_state_results.json (default) and prints the table with the ratios
 before / after.
@@ -229,13 +230,20 @@ def same_behaviour(instance, slave, cls, t: float) -> dict[str, bool]:
     }
 
 
-# -- the hover recovery with a tolerance --------------------------------------------------------
-def hover_recovery() -> tuple[float, float, str, int, int]:
+# -- the hover recovery with rollbacks ----------------------------------------------------------
+#: Name in the results -> quadcosim.run keywords of the hover recovery.
+ROLLBACKS = {
+    "hover_recovery_tolerance_1e-4": {"tolerance": 1e-4},
+    "hover_recovery_adaptive": {"master": "adaptive"},
+}
+
+
+def hover_recovery(options: dict) -> tuple[float, float, str, int, int]:
     """(stepping time [s], time inside the FMUs [s], digest, steps, rejected) of one run."""
-    result = quadcosim.run("hover-recovery", tolerance=1e-4)
+    result = quadcosim.run("hover-recovery", **options)
     outcome = result.outcome
     if not outcome.complete:
-        raise RuntimeError(f"hover-recovery with tolerance 1e-4 failed: {outcome.error}")
+        raise RuntimeError(f"hover-recovery with {options} failed: {outcome.error}")
     digest = hashlib.sha256(np.asarray(result.time).tobytes())
     for name, column in result.columns.items():
         digest.update(name.encode() + np.asarray(column).tobytes())
@@ -243,13 +251,13 @@ def hover_recovery() -> tuple[float, float, str, int, int]:
     return outcome.wall_time_s, inside, digest.hexdigest(), outcome.steps, outcome.rejected_steps
 
 
-def runs(classes: list[type], count: int) -> dict[str, dict]:
+def runs(classes: list[type], options: dict, count: int) -> dict[str, dict]:
     """Each variant's best run of `count` (taken in turn) and whether their results are the same."""
     found: dict[str, list] = {"before": [], "after": []}
     for _ in range(count):
         for name, patches in (("before", before(classes)), ("after", [])):
             with patched(patches):
-                found[name].append(hover_recovery())
+                found[name].append(hover_recovery(options))
     table = {}
     for name, rounds in found.items():
         wall, inside, digest, steps, rejected = min(rounds)
@@ -292,8 +300,8 @@ def main(argv: list[str] | None = None) -> int:
     steps = results["per_step"]
     steps["get_free_ratio"] = steps["get_free_before_us"] / steps["get_free_after_us"]
     steps["set_ratio"] = steps["set_before_us"] / steps["set_after_us"]
-    if args.runs:
-        results["hover_recovery_tolerance_1e-4"] = runs(classes, args.runs)
+    for key, options in ROLLBACKS.items() if args.runs else ():
+        results[key] = runs(classes, options, args.runs)
     args.out.write_text(json.dumps(results, indent=2) + "\n")
 
     print(f"{'per call [us]':28s} {'before':>8s} {'after':>8s} {'ratio':>6s}")
@@ -309,13 +317,13 @@ def main(argv: list[str] | None = None) -> int:
     for key in ("get_free", "set"):
         old, new = steps[f"{key}_before_us"], steps[f"{key}_after_us"]
         print(f"{'three FMUs ' + key + '_us':28s} {old:8.2f} {new:8.2f} {old / new:6.2f}")
-    if args.runs:
-        hover = results["hover_recovery_tolerance_1e-4"]
+    for key in ROLLBACKS if args.runs else ():
+        hover = results[key]
         for name in ("before", "after"):
             h = hover[name]
-            print(f"hover recovery, tolerance 1e-4, {name}: {h['wall_time_s']:.3f} s, inside FMUs "
-                  f"{h['inside_fmus_s']:.3f} s, {h['steps']} steps ({h['rejected']} rejected)")  # fmt: skip
-        print(f"ratios before/after: wall {hover['wall_time_ratio']:.2f}, inside FMUs "
+            print(f"{key}, {name}: {h['wall_time_s']:.3f} s, inside FMUs {h['inside_fmus_s']:.3f} s, "
+                  f"{h['steps']} steps ({h['rejected']} rejected)")  # fmt: skip
+        print(f"  ratios before/after: wall {hover['wall_time_ratio']:.2f}, inside FMUs "
               f"{hover['inside_fmus_ratio']:.2f}; same results: {hover['same_results']}")  # fmt: skip
     print(f"wrote {args.out}")
     return 0
