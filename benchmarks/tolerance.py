@@ -6,8 +6,8 @@
   1. The hover recovery (10 s) against quadcosim/verification/reference.py on each run's own
      points: the largest attitude error (phi, theta, psi), the macro steps (accepted, rejected,
      kept over the tolerance) and the stepping loop's wall time (the least of R runs), for
-       - ours with --tolerance 1e-3 and 1e-4 under Gauss-Seidel and Jacobi (Python path), and
-         1e-3 under the Jacobi that resolves direct feedthrough,
+       - ours with --tolerance 1e-3 and 1e-4 under Gauss-Seidel and Jacobi, and 1e-3 under the
+         Jacobi that resolves direct feedthrough (the compiled kernel, when it builds),
        - ours at the two fixed steps the issue names for 1e-4 rad: 0.25 ms held and 0.5 ms with
          ramps, Gauss-Seidel (the compiled kernel, when it builds),
        - the step-doubling adaptive master at the scenario's rtol and atol,
@@ -19,6 +19,9 @@
      1/4 of the cheaper fixed step that meets 1e-4 rad here, and at least 100x faster than
      libcosim. Each is judged on the cheapest tolerance run of each master within 1e-4 rad. The
      time inside the FMUs is given beside it (the FMUs' own floor, whatever the master does).
+     The same two of ours, tolerance 1e-3 and fixed 0.25 ms held under Gauss-Seidel, run again on
+     the native twins of the three FMUs (quadcosim/fmus/native: the same model in C, no Python
+     inside), where the master's own cost is most of the run: their ratio is `native_twins`.
      `--stop S` runs them over S [s] instead of 10 s, to try the benchmark quickly (its numbers are
      not the issue's: it writes no file).
   2. The 14 built-in scenarios at each tolerance given, under both masters: the largest attitude
@@ -40,6 +43,7 @@ if __package__ in (None, ""):  # run as a script: make the repository importable
     sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
     __package__ = "benchmarks"
 
+from quadcosim.fmus.native.build import build_native  # noqa: E402
 from quadcosim.orchestrator.runs.prepare import RunOptions, load_system, prepare  # noqa: E402
 from quadcosim.orchestrator.runs.run import execute  # noqa: E402
 from quadcosim.orchestrator.runs.scenario import load_scenario  # noqa: E402
@@ -69,6 +73,12 @@ HOVER = {
     "adaptive (step doubling)": dict(master="adaptive"),
 }
 FIXED = ("fixed 0.25 ms held, Gauss-Seidel", "fixed 0.5 ms ramps, Gauss-Seidel")
+#: The runs again on the native twins (name -> the HOVER run it repeats)
+NATIVE = {
+    "native twins: tolerance 1e-3, Gauss-Seidel": "tolerance 1e-3, Gauss-Seidel",
+    "native twins: fixed 0.25 ms held, Gauss-Seidel": "fixed 0.25 ms held, Gauss-Seidel",
+}
+TWINS = {"propulsion": "PropulsionNative", "body": "RigidBodyNative", "controller": "ControllerNative"}
 #: libcosim's steps [s], tried from the largest down until one keeps within TARGET_RAD
 LIBCOSIM_STEPS = (2.5e-4, 1.25e-4, 6.25e-5, 3.125e-5, 1.5625e-5)
 LIBCOSIM_ONE_RUN_S = 30.0  # [s] a libcosim run longer than this is timed once, not repeated
@@ -82,13 +92,13 @@ def attitude_error(p, time, columns: dict) -> float:
     return max(max_errors(columns, reference_for(p, time), names).values())
 
 
-def hover_run(options: dict, repeat: int, stop: float = STOP) -> dict:
-    """The hover recovery with `options` over `stop` [s]: its attitude error [rad], steps and least
-    wall time [s]."""
+def hover_run(options: dict, repeat: int, stop: float = STOP, replace: dict | None = None) -> dict:
+    """The hover recovery with `options` over `stop` [s] (`replace`: instance -> another FMU): its
+    attitude error [rad], steps and least wall time [s]."""
     scenario = load_scenario(SCENARIO, QUADROTOR)
     walls = []
     for _ in range(repeat):
-        p = prepare(scenario, RunOptions(stop=stop, **options), None, QUADROTOR)
+        p = prepare(scenario, RunOptions(stop=stop, replace=replace or {}, **options), None, QUADROTOR)
         result = execute(p)
         if not result.complete:
             raise RuntimeError(f"{options}: {result.error}")
@@ -157,6 +167,13 @@ def hover_verdicts(runs: dict[str, dict], libcosim: dict | None = None) -> dict:
     meeting = [name for name in FIXED if runs[name]["attitude_error_rad"] <= TARGET_RAD]
     cheaper = min(meeting, key=lambda n: runs[n]["wall_s"]) if meeting else None
     found = {"cheaper_fixed": cheaper}
+    if all(name in runs for name in NATIVE):
+        tolerance, fixed = (runs[name] for name in NATIVE)
+        found["native_twins"] = {
+            "wall_ratio_to_fixed": tolerance["wall_s"] / fixed["wall_s"],
+            "within_1e-4": tolerance["attitude_error_rad"] <= TARGET_RAD
+            and fixed["attitude_error_rad"] <= TARGET_RAD,
+        }
     for master in ("Gauss-Seidel", "Jacobi"):
         mine = [n for n in runs if n.startswith("tolerance") and n.endswith(master)]
         within = [n for n in mine if runs[n]["attitude_error_rad"] <= TARGET_RAD]
@@ -256,6 +273,9 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     os.sched_setaffinity(0, {args.cpu})
     hover = {name: hover_run(options, args.repeat, args.stop) for name, options in HOVER.items()}
+    twins = {instance: build_native(name=name) for instance, name in TWINS.items()}
+    for name, mine in NATIVE.items():
+        hover[name] = hover_run(HOVER[mine], args.repeat, args.stop, twins)
     libcosim = None if args.no_libcosim else libcosim_row(args.repeat, args.stop)
     verdicts = hover_verdicts(hover, libcosim)
     print(hover_table(hover, libcosim))
