@@ -64,7 +64,8 @@ def add_run_options(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--master",
         choices=("gauss-seidel", "jacobi", "adaptive"),
-        help="master algorithm (default: the scenario's, gauss-seidel unless it names one)",
+        help="master algorithm (default: the scenario's, gauss-seidel unless it names one; adaptive "
+        "is deprecated: use --tolerance)",
     )
     p.add_argument(
         "--coupling",
