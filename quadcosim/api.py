@@ -158,7 +158,7 @@ def run(
             fixed step).
         min_step: the smallest step with a tolerance [s] (default: the scenario's, else a
             thousandth of `step`).
-        max_step: the largest step with a tolerance [s] (default: the scenario's, else 100 `step`).
+        max_step: the largest step with a tolerance [s] (default: the scenario's, else 10 `step`).
 
     Returns:
         The run's Result: its columns with units, its checks judged, its settings and stats.

@@ -176,7 +176,7 @@ def add_tolerance(p: argparse.ArgumentParser) -> None:
         "--max-step",
         type=positive,
         metavar="S",
-        help="the largest step with --tolerance [s] (default: the scenario's, else 100 --step)",
+        help="the largest step with --tolerance [s] (default: the scenario's, else 10 --step)",
     )
 
 

@@ -496,6 +496,29 @@ UNDER = 0.9
 FORGET = 1.0005
 
 
+#: A tolerance's step limits without `min_step` and `max_step`: these times the first step. A step
+#: far above the coupling's stability limit (for Jacobi on the quadrotor, 2.5 ms) lets an unstable
+#: mode grow so fast in a quiet stretch that the stability guard sees it only as a burst: under
+#: Jacobi at 100 first steps the phase rotations' body rates erred by 2.2 and 3.7 TOL (0.5 and 0.24
+#: at 10).
+MIN_STEP = 1e-3
+MAX_STEPS = 10.0
+
+
+def step_limits(step: float, min_step: float | None, max_step: float | None) -> tuple[float, float]:
+    """A tolerance's smallest and largest step [s], the defaults filled in.
+
+    Parameters:
+        step: the first step [s].
+        min_step: the smallest step given [s] (None: MIN_STEP step).
+        max_step: the largest step given [s] (None: MAX_STEPS step).
+
+    Returns:
+        (min_step, max_step) [s].
+    """
+    return min_step or step * MIN_STEP, max_step or step * MAX_STEPS
+
+
 class Tolerance(Algorithm):
     """Gauss-Seidel or Jacobi with each macro step chosen so that every Real connection's scaled
     coupling defect (defects.py, the indicator's own definition and scale) stays within a tolerance.
@@ -553,8 +576,7 @@ class Tolerance(Algorithm):
                 self.tolerance,
             )
         super().setup(nodes, start, stop, step, multiples)
-        self.min_step = self.min_step or step * 1e-3  # the defaults prepare records in the settings
-        self.max_step = self.max_step or step * 100.0
+        self.min_step, self.max_step = step_limits(step, self.min_step, self.max_step)
         self.h = min(max(step, self.min_step), self.max_step)
         self.inner.setup(nodes, start, math.inf, step, multiples)
         self.interpolated = self.inner.interpolated
@@ -716,8 +738,8 @@ def make_algorithm(
         feedthrough: "lag" or "resolve" (FEEDTHROUGHS); None: the master's own (Jacobi: lag).
         tolerance: Gauss-Seidel or Jacobi with the step chosen for this scaled coupling defect
             (Tolerance; None: a fixed step).
-        min_step: the tolerance's smallest step [s] (None: a thousandth of the first step).
-        max_step: the tolerance's largest step [s] (None: 100 first steps).
+        min_step: the tolerance's smallest step [s] (None: MIN_STEP of the first step).
+        max_step: the tolerance's largest step [s] (None: MAX_STEPS first steps).
 
     Returns:
         The Algorithm.

@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 from fnmatch import fnmatchcase
 from pathlib import Path
 
-from ..engine.algorithm import COUPLINGS, make_algorithm, whole_steps
+from ..engine.algorithm import COUPLINGS, make_algorithm, step_limits, whole_steps
 from ..engine.manipulator import Event
 from ..errors import UserError, named, warn
 from ..fmi.isolated import load_check
@@ -278,7 +278,7 @@ def prepare(
                 value,
             )
     if tolerance is not None:  # the defaults of algorithm.Tolerance, recorded in the settings
-        min_step, max_step = min_step or step * 1e-3, max_step or step * 100.0
+        min_step, max_step = step_limits(step, min_step, max_step)
         if min_step > max_step:
             raise UserError(
                 f"{named('min_step', min_step)} s is over {named('max_step', max_step)} s",

@@ -12,7 +12,7 @@ tests/docs/test_format_pages.py runs, and holds the page to `TOP_KEYS`; in short
     rtol = 1e-4                 # optional: tolerances of the adaptive master
     atol = 1e-6
     tolerance = 1e-3            # optional: the step is chosen for it (gauss-seidel, jacobi)
-    min_step = 1e-6             # optional: its step limits [s] (default step / 1000, 100 step)
+    min_step = 1e-6             # optional: its step limits [s] (default step / 1000, 10 step)
     max_step = 0.1
     system = "system.toml"      # optional: the system it runs on (relative to this file)
     inputs = "table.csv"        # optional: input tables (a file or a list, relative to this file)
