@@ -115,8 +115,7 @@ def run(
         stop: the stop time [s] (default: the scenario's `stop_time`).
         step: the communication step [s], the adaptive master's first one (default: the
             scenario's `step`).
-        master: "gauss-seidel", "jacobi" or "adaptive" (deprecated: a tolerance does better) (default:
-            the scenario's `master`).
+        master: "gauss-seidel", "jacobi" or "adaptive" (default: the scenario's `master`).
         start_values: `instance.variable` -> value, SI units, as the scenario's [parameters]
             and over them; a preset (the quadrotor's `trim`) is computed for the body values
             given (the command line's `--set`, fmpy's `start_values`).

@@ -64,8 +64,7 @@ def add_run_options(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--master",
         choices=("gauss-seidel", "jacobi", "adaptive"),
-        help="master algorithm (default: the scenario's, gauss-seidel unless it names one; adaptive "
-        "is deprecated: use --tolerance)",
+        help="master algorithm (default: the scenario's, gauss-seidel unless it names one)",
     )
     p.add_argument(
         "--coupling",

@@ -212,12 +212,3 @@ def test_the_compiled_step_controller_chooses_the_python_paths_steps(monkeypatch
     result = both(monkeypatch, calls, lambda: quadcosim.run(path, tolerance=1e-3))
     o = result.outcome
     assert (o.rejected_steps > 0) == (states == "true") and (o.over_tolerance > 0) == (states == "false")
-
-
-def test_the_adaptive_master_runs_but_says_it_is_deprecated_in_one_line(oscillator):
-    """It wins on no measured run (benchmarks/tolerance.py): a tolerance is the way now."""
-    result = quadcosim.run(oscillator, master="adaptive")
-    assert result.complete
-    (line,) = [w for w in result.warnings if "deprecated" in w]
-    assert line.startswith("master='adaptive' is deprecated") and "tolerance" in line and "\n" not in line
-    assert not any("deprecated" in w for w in quadcosim.run(oscillator, tolerance=1e-3).warnings)

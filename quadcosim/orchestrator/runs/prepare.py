@@ -321,8 +321,6 @@ def prepare(
     multiples = {**checked.system.multiples, **scenario.step_multiples, **options.multiples}
     warnings += unset_inputs(checked, set(start_values) | {e.target for e in events})  # tables' too
     isolate = _isolated(options.isolate, checked, warnings)
-    if master == "adaptive":
-        warnings.append(ADAPTIVE_DEPRECATED)
     for line in warnings:
         warn(line)
     return Prepared(
@@ -387,14 +385,6 @@ def _tables(
             owner[end] = table.source
         start_values.update(table.at(scenario.start_time, 1e-9 * step))
     return tables
-
-
-#: The adaptive master wins on no measured run (docs/orchestrator.md, step control: measured).
-ADAPTIVE_DEPRECATED = (
-    f"{named('master', 'adaptive')} is deprecated and will be removed: "
-    f"{named('master', 'gauss-seidel')} with a tolerance chooses its steps from the coupling "
-    "defects, more accurate in less time (docs/orchestrator.md, step control)"
-)
 
 
 def _isolated(asked: tuple[str, ...], checked: CheckedSystem, warnings: list[str]) -> frozenset[str]:
