@@ -311,7 +311,12 @@ class RigidBody:
             speeds, rates = rotor_ramp(w, w_dot, t)
             return speeds, rotor_momentum_speed(rates) if self.rotor_reaction else 0.0
 
-        return ((at(k * dt), at((k + 0.5) * dt), at((k + 1) * dt)) for k in range(n))
+        stages, start = [], at(0 * dt)
+        for k in range(n):  # a substep's end is the next one's start, k dt the same double
+            end = at((k + 1) * dt)
+            stages.append((start, at((k + 0.5) * dt), end))
+            start = end
+        return stages
 
     def _normalized(self, s: list) -> State:
         q0, q1, q2, q3 = s[6], s[7], s[8], s[9]
