@@ -19,6 +19,9 @@
      1/4 of the cheaper fixed step that meets 1e-4 rad here, and at least 100x faster than
      libcosim. Each is judged on the cheapest tolerance run of each master within 1e-4 rad. The
      time inside the FMUs is given beside it (the FMUs' own floor, whatever the master does).
+     Where the adaptive master could win: beside it, Gauss-Seidel with a tolerance of 3e-3 and
+     every value held (its accuracy), in process, and the three over ISOLATED_STOP with every FMU
+     in a process of its own (one run each; `isolated` in the JSON).
      The same two of ours, tolerance 1e-3 and fixed 0.25 ms held under Gauss-Seidel, run again on
      the native twins of the three FMUs (quadcosim/fmus/native: the same model in C, no Python
      inside), where the master's own cost is most of the run: their ratio is `native_twins`.
@@ -71,7 +74,18 @@ HOVER = {
     "fixed 0.25 ms held, Gauss-Seidel": dict(master="gauss-seidel", step=2.5e-4),
     "fixed 0.5 ms ramps, Gauss-Seidel": dict(master="gauss-seidel", step=5e-4, coupling="derivatives"),
     "adaptive (step doubling)": dict(master="adaptive"),
+    "tolerance 3e-3 held, Gauss-Seidel": dict(master="gauss-seidel", tolerance=3e-3, coupling="constant"),
 }
+#: Where the adaptive master might win: every value held (it cannot take ramps) and every FMU call
+#: a round trip to another process (`isolate`), over ISOLATED_STOP [s], one run each
+ISOLATED = {
+    "isolated: adaptive (step doubling)": dict(master="adaptive", isolate=("all",)),
+    "isolated: tolerance 3e-3 held, Gauss-Seidel": dict(
+        master="gauss-seidel", tolerance=3e-3, coupling="constant", isolate=("all",)
+    ),
+    "isolated: tolerance 1e-3, Gauss-Seidel": dict(master="gauss-seidel", tolerance=1e-3, isolate=("all",)),
+}
+ISOLATED_STOP = 2.0
 FIXED = ("fixed 0.25 ms held, Gauss-Seidel", "fixed 0.5 ms ramps, Gauss-Seidel")
 #: The runs again on the native twins (name -> the HOVER run it repeats)
 NATIVE = {
@@ -276,9 +290,13 @@ def main(argv: list[str] | None = None) -> int:
     twins = {instance: build_native(name=name) for instance, name in TWINS.items()}
     for name, mine in NATIVE.items():
         hover[name] = hover_run(HOVER[mine], args.repeat, args.stop, twins)
+    short = min(args.stop, ISOLATED_STOP)
+    isolated = {name: hover_run(options, 1, short) for name, options in ISOLATED.items()}
     libcosim = None if args.no_libcosim else libcosim_row(args.repeat, args.stop)
     verdicts = hover_verdicts(hover, libcosim)
     print(hover_table(hover, libcosim))
+    print()
+    print(hover_table(isolated))
     print(json.dumps(verdicts, indent=2))
     scenarios = {}
     for tolerance in args.scenario_tolerances:
@@ -290,6 +308,7 @@ def main(argv: list[str] | None = None) -> int:
         "repeat": args.repeat,
         "stop_s": args.stop,
         "hover_recovery": hover,
+        "isolated": isolated,
         "libcosim": libcosim,
         "targets": {
             "attitude_rad": TARGET_RAD,
