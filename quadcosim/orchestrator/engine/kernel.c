@@ -447,42 +447,6 @@ static int32_t macro_step(qc_run *r, double t, int64_t *clock) {
     return status;
 }
 
-/* Step until one of the limits; see the top of this file. */
-int qc_advance(qc_run *r) {
-    const int64_t began = now_ns();
-    int64_t clock = began;
-    double t = r->time;
-    r->done = 0;
-    r->written = 0;
-    r->failed_op = -1;
-    r->status = 0;
-    while (t < r->end) {
-        if (*r->sigint) break;
-        int32_t status = macro_step(r, t, &clock);
-        if (status) {
-            r->status = status;
-            break;
-        }
-        r->n += 1;
-        r->done += 1;
-        t = r->start + (double)r->n * r->step;
-        r->time = t;
-        if (t >= r->event_at) { /* Python applies the events, then observes */
-            keep_rows(r);
-            r->written = 0;
-            break;
-        }
-        if (r->n_tracks) {
-            keep_rows(r);
-            for (int64_t i = 0; i < r->n_tracks; i++) write_row(&r->tracks[i], t);
-            r->written = 1;
-        }
-        if (t >= r->stop_at || full(r)) break;
-        if (clock - began > r->max_ns) break;
-    }
-    return r->status;
-}
-
 /* --- The step controller: algorithm.Tolerance.do_step, operation for operation. --- */
 
 /* The FMU-state operation ops[k] (OP_FREE_STATE, OP_GET_STATE, OP_SET_STATE) on the handle at its
@@ -640,10 +604,22 @@ static int32_t tolerance_step(qc_run *r, qc_control *c, double t, double *reache
     }
 }
 
-/* Steps of the tolerance's controller from r->time while it is before r->end, each to at most
-   c->limit, returning as qc_advance does (an event, an observer's point, a full block, max_ns,
-   Ctrl-C, a failure) and at c->limit. */
-int qc_tolerate(qc_run *r, qc_control *c) {
+/* One macro step of a loop (`run`): from t, its end into *reached; 0, or the failed status. */
+typedef int32_t (*stepper)(qc_run *r, qc_control *c, double t, double *reached, int64_t *clock);
+
+/* The fixed step's: the phase's operations, to the grid's next point start + n h. */
+static int32_t fixed_step(qc_run *r, qc_control *c, double t, double *reached, int64_t *clock) {
+    (void)c;
+    const int32_t status = macro_step(r, t, clock);
+    if (status) return status;
+    r->n += 1;
+    *reached = r->start + (double)r->n * r->step;
+    return 0;
+}
+
+/* Steps from r->time while it is before r->end, returning after the first step that reaches
+   `stop_at`, `event_at` or `limit`, at a full block, after `max_ns`, on Ctrl-C and at a failure. */
+static int run(qc_run *r, qc_control *c, stepper step, double limit) {
     const int64_t began = now_ns();
     int64_t clock = began;
     double t = r->time;
@@ -654,14 +630,14 @@ int qc_tolerate(qc_run *r, qc_control *c) {
     while (t < r->end) {
         if (*r->sigint) break;
         double reached;
-        int32_t status = tolerance_step(r, c, t, &reached, &clock);
+        int32_t status = step(r, c, t, &reached, &clock);
         if (status) {
             r->status = status;
             break;
         }
         r->done += 1;
         t = r->time = reached;
-        if (t >= r->event_at) {
+        if (t >= r->event_at) { /* Python applies the events, then observes */
             keep_rows(r);
             r->written = 0;
             break;
@@ -671,8 +647,14 @@ int qc_tolerate(qc_run *r, qc_control *c) {
             for (int64_t i = 0; i < r->n_tracks; i++) write_row(&r->tracks[i], t);
             r->written = 1;
         }
-        if (t >= r->stop_at || t >= c->limit || full(r)) break;
+        if (t >= r->stop_at || t >= limit || full(r)) break;
         if (clock - began > r->max_ns) break;
     }
     return r->status;
 }
+
+/* Fixed steps until one of the limits; see the top of this file. */
+int qc_advance(qc_run *r) { return run(r, NULL, fixed_step, INFINITY); }
+
+/* The tolerance's controller's steps, each to at most c->limit, where it returns too. */
+int qc_tolerate(qc_run *r, qc_control *c) { return run(r, c, tolerance_step, c->limit); }
