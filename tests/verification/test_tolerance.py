@@ -67,3 +67,15 @@ def test_the_cli_prints_each_master_and_writes_the_json(tmp_path):
     assert document["tolerance"] == 1e-3 and [r["master"] for r in document["runs"]] == list(MASTERS)
     assert all(r["within"] and r["errors"][ATTITUDE] <= FACTOR * 1e-3 for r in document["runs"])
     assert all(f"| {m} " in done.stdout for m in MASTERS)
+
+
+def test_jacobi_lagging_keeps_the_body_rates_within_the_tolerance_too():
+    """Under Jacobi lagging, the controller's voltages are those of the attitude of the point before:
+    a lag of one step, O(H), that the ramps' O(H^2) defect does not see. The step control takes it
+    (each lagging link's change over the step, order 1); without it the body rates erred by 2.2 TOL
+    at 0.26 s of the hover recovery, where the attitude stayed within 0.1 TOL."""
+    scenario = load_scenario("hover-recovery", QUADROTOR)
+    lagging = run_with_tolerance(scenario, "jacobi", 1e-3, stop=1.0)
+    assert lagging.relative["body rates [rad/s]"] <= 1e-3 and lagging.within(1e-3)
+    resolved = run_with_tolerance(scenario, "jacobi", 1e-3, stop=1.0, feedthrough="resolve")
+    assert resolved.steps < lagging.steps / 2  # no lag to take: the defects alone choose its steps

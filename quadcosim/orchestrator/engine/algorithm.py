@@ -528,9 +528,14 @@ class Tolerance(Algorithm):
     value's defect is O(H), a ramp's O(H^2) (order p_c 1 or 2), so the step that would give
     SAFETY * TOL is H (SAFETY * TOL / d_c)^(1 / p_c); the next step is that of the PI control
     (PI), the smallest over the connections, within [H / 5, 2 H], the step limits and the
-    stability guard's ceiling (ZIGZAG). With max d_c > TOL the step is rejected: when every FMU can get
-    and set its state, the system goes back to t (Snapshot) and retries the smaller step; else it
-    is kept and only the next step is smaller (`rollback` says which). docs/orchestrator.md derives
+    stability guard's ceiling (ZIGZAG). Under Jacobi lagging, a link from a feedthrough producer
+    carries a lag too: that producer's outputs are those of its inputs of the point before, off by
+    about their change over a step, O(H), which a ramp's defect does not see; its step control
+    takes max(d_c, |change_c|) at order 1. The lag is set by the step before (no retry of this one
+    removes it), so it chooses the next step but rejects none. With max d_c > TOL the step is
+    rejected: when every FMU can get and set its state, the system goes back to t (Snapshot) and
+    retries the smaller step; else it is kept and only the next step is smaller (`rollback` says
+    which). docs/orchestrator.md derives
     the global bound on the outputs this local one gives, and its assumptions.
 
     Attributes:
@@ -582,7 +587,11 @@ class Tolerance(Algorithm):
         self.interpolated = self.inner.interpolated
         self.indicator = self.inner.indicator
         self.calls = self.inner.calls[0]
-        self.orders = np.array([1.0 if kind == "held" else 2.0 for kind in self.indicator.kinds])
+        # Jacobi lagging: a feedthrough producer's outputs are those of its inputs of the point before
+        feedthrough = {n.index for n in nodes if n.feedthrough and not self.inner.resolve}
+        self.lagged = np.array([source in feedthrough for source in self.indicator.sources], dtype=bool)
+        orders = np.array([1.0 if kind == "held" else 2.0 for kind in self.indicator.kinds])
+        self.orders = np.where(self.lagged, 1.0, orders)
         self.rollback = all(n.slave.info.can_get_and_set_state for n in nodes)
         self.snapshot = Snapshot(nodes) if self.rollback else None
         self.ceiling = self.max_step  # the stability guard's
@@ -644,10 +653,13 @@ class Tolerance(Algorithm):
         if not d.size:
             return 0.0, span * GROW
         ratio = d / self.tolerance
-        if not np.isfinite(ratio).all():
+        # a lagging link's lag, its change over the step, set by the step before: no retry of
+        # this one removes it, the next step's size does (order 1)
+        lag = np.where(self.lagged, np.abs(self.changes), 0.0) / self.tolerance
+        if not (np.isfinite(ratio).all() and np.isfinite(lag).all()):
             return math.inf, span * SHRINK
         # the step over the one that gives SAFETY * TOL, of the connection that limits it
-        x = ratio / SAFETY
+        x = np.maximum(ratio, lag) / SAFETY
         self.excess = max(1e-12, float(np.max(np.where(self.orders == 2.0, np.sqrt(x), x))))
         factor = self.excess ** -PI[0] * self.previous ** PI[1]
         return float(ratio.max()), span * min(GROW, max(SHRINK, factor))

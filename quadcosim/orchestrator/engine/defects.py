@@ -126,6 +126,7 @@ class Indicator:
     Attributes:
         links: the Links, node by node in stepping order, each node's ports in order.
         names: each link's connection, "source -> target".
+        sources: each link's producer, its node index.
         kinds: each link's coupling: "held", "tangent" or "secant".
         first: node index -> (its first link, its number of links).
         noted: the nodes whose inputs change before a step ends: what they are given is noted
@@ -134,7 +135,7 @@ class Indicator:
 
     def __init__(self, nodes: list[Node], noted: set[int]):
         by_index = {node.index: node for node in nodes}
-        ends, names, kinds, self.first = [], [], [], {}
+        ends, names, kinds, self.first, self.sources = [], [], [], {}, []
         self.noted = {node.index for node in nodes if node.index in noted}
         for node in nodes:
             ports = [p for p in node.ports if _real(p)]
@@ -160,6 +161,7 @@ class Indicator:
                 )
                 names.append(port.connection)
                 kinds.append(kind)
+                self.sources.append(port.source)
         self.ends, self.names, self.kinds = tuple(ends), names, kinds
         self.links = (Link * max(1, len(ends)))()
         nominals = [_nominal(p) for node in nodes for p in node.ports if _real(p)]

@@ -185,7 +185,8 @@ typedef struct { QC_COPY(DECLARE, _) } qc_copy;
     X(s, qc_link *, links)                                                                             \
     X(s, qc_link *, kept)                                                                              \
     X(s, int64_t, n_links)                                                                             \
-    X(s, const double *, orders)  /* 1 (held) or 2 (a ramp) */                                         \
+    X(s, const double *, orders)  /* 1 (held, or lagging) or 2 (a ramp) */                             \
+    X(s, const double *, lagged)  /* 1: its producer's outputs lag a step (Jacobi lagging) */         \
     /* the snapshot: slave k's OP_FREE_STATE, OP_GET_STATE, OP_SET_STATE are ops[states + 3 k ..] */  \
     X(s, int64_t, rollback)                                                                            \
     X(s, int64_t, states)                                                                              \
@@ -522,13 +523,14 @@ static void judge(qc_control *c, double span, double *error, double *proposed) {
     double largest = -INFINITY, excess = -INFINITY;
     for (int64_t i = 0; i < c->n_links; i++) {
         const double ratio = c->links[i].defect / c->links[i].scale / c->tolerance;
-        if (!isfinite(ratio)) {
+        const double lag = c->lagged[i] != 0.0 ? fabs(c->links[i].change) / c->tolerance : 0.0;
+        if (!isfinite(ratio) || !isfinite(lag)) {
             *error = INFINITY;
             *proposed = span * c->shrink;
             return;
         }
         if (ratio > largest) largest = ratio;
-        const double x = ratio / c->safety;
+        const double x = (ratio > lag ? ratio : lag) / c->safety;
         const double root = c->orders[i] == 2.0 ? sqrt(x) : x;
         if (root > excess) excess = root;
     }

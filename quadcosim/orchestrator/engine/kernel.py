@@ -195,6 +195,7 @@ class Control(ctypes.Structure):
         ("kept", ctypes.c_void_p),
         ("n_links", ctypes.c_int64),
         ("orders", ctypes.c_void_p),
+        ("lagged", ctypes.c_void_p),
         ("rollback", ctypes.c_int64),
         ("states", ctypes.c_int64),
         ("n_slaves", ctypes.c_int64),
@@ -428,6 +429,7 @@ class ToleranceKernel(Kernel):
         super().__init__(dll, tolerance, slaves, recorders, sigint, phases, states)
         indicator, n = tolerance.indicator, len(tolerance.indicator)
         self._orders = (ctypes.c_double * max(1, n))(*tolerance.orders)
+        self._lagged = (ctypes.c_double * max(1, n))(*map(float, tolerance.lagged))
         self._kept_links = (Link * max(1, n))()
         self._signs = (ctypes.c_double * max(1, n))()
         self._zigzag = (ctypes.c_int64 * max(1, n))()
@@ -445,7 +447,7 @@ class ToleranceKernel(Kernel):
         c.under, c.forget = UNDER, FORGET
         c.min_step, c.max_step = tolerance.min_step, tolerance.max_step
         c.links, c.kept, c.n_links = _address(indicator.links), _address(self._kept_links), n
-        c.orders = _address(self._orders)
+        c.orders, c.lagged = _address(self._orders), _address(self._lagged)
         c.rollback, c.n_slaves = int(tolerance.rollback), len(slaves) if tolerance.rollback else 0
         c.states = sum(map(len, phases))  # the first state operation's index
         c.copies, c.n_copies = self._copies, len(copies)
