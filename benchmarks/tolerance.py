@@ -188,8 +188,8 @@ def hover_verdicts(runs: dict[str, dict], libcosim: dict | None = None) -> dict:
             "within_1e-4": tolerance["attitude_error_rad"] <= TARGET_RAD
             and fixed["attitude_error_rad"] <= TARGET_RAD,
         }
-    for master in ("Gauss-Seidel", "Jacobi"):
-        mine = [n for n in runs if n.startswith("tolerance") and n.endswith(master)]
+    for master in ("Gauss-Seidel", "Jacobi", "Jacobi (feedthrough resolve)"):
+        mine = [n for n in runs if n.startswith("tolerance") and n.split(", ", 1)[1] == master]
         within = [n for n in mine if runs[n]["attitude_error_rad"] <= TARGET_RAD]
         best = min(within, key=lambda n: runs[n]["total_steps"]) if within else None
         found[master] = {
