@@ -535,8 +535,8 @@ class Tolerance(Algorithm):
     removes it), so it chooses the next step but rejects none. With max d_c > TOL the step is
     rejected: when every FMU can get and set its state, the system goes back to t (Snapshot) and
     retries the smaller step; else it is kept and only the next step is smaller (`rollback` says
-    which). docs/orchestrator.md derives
-    the global bound on the outputs this local one gives, and its assumptions.
+    which). docs/orchestrator.md derives the global bound on the outputs this local one gives, and
+    its assumptions.
 
     Attributes:
         history: per step tried, (t [s], H [s], accepted).

@@ -489,13 +489,12 @@ def _states(tolerance: Tolerance) -> list[Lowered]:
     without rollback)."""
     if not tolerance.rollback:
         return []
+    specs = [[node.slave.call_specs(kind) for _, kind in _STATE_CALLS] for node in tolerance.nodes]
+    if any(spec is None or spec[0].fmi != 2 for calls in specs for spec in calls):
+        raise _Unsupported  # before the Snapshot's handles are taken: the Python path keeps its own
     found = []
-    for k, (node, handle) in enumerate(zip(tolerance.nodes, tolerance.snapshot.handles())):
-        for code, kind in _STATE_CALLS:
-            specs = node.slave.call_specs(kind)
-            if specs is None or specs[0].fmi != 2:
-                raise _Unsupported
-            spec = specs[0]
+    for k, (calls, handle) in enumerate(zip(specs, tolerance.snapshot.handles())):
+        for (code, _), (spec,) in zip(_STATE_CALLS, calls):
             op = Op(kind=code, slave=k, fn=spec.function, component=spec.component, values=_address(handle))
             found.append(Lowered(op, spec.name))
     return found

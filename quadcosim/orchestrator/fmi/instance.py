@@ -533,8 +533,8 @@ class Instance:
         if kind == "step":
             return (CallSpec(version.fmi, version.name("DoStep"), _address(self._do_step_fn), component),)
         if kind in _STATE_CALLS:
-            name = version.name(_STATE_CALLS[kind] + version.state_name)
-            return (CallSpec(version.fmi, name, _address(getattr(self._dll, name)), component),)
+            function, name = self._state_function(_STATE_CALLS[kind])
+            return (CallSpec(version.fmi, name, _address(function), component),)
         calls = self._calls[kind]
         if any(batch.type == "Binary" for batch, _, _ in calls):
             return None
@@ -578,14 +578,19 @@ class Instance:
         if alive and state:
             self._state_call("Free", (ctypes.byref(state),))
 
-    def _state_call(self, verb: str, args: tuple) -> None:
-        """fmi<n><verb>FMUstate (FMUState) with `args`: Get, Set or Free, the function looked up at
-        its first call (a rollback makes them at every step; an FMU without them is never asked)."""
+    def _state_function(self, verb: str) -> tuple:
+        """fmi<n><verb>FMUstate (FMUState), Get, Set or Free: (the function, its name), looked up at
+        its first use (a rollback calls them at every step; an FMU without them is never asked)."""
         found = self._state_functions.get(verb)
         if found is None:
             name = self.VERSION.name(f"{verb}{self.VERSION.state_name}")
             found = self._state_functions[verb] = (getattr(self._dll, name), name)
-        self._checked(found[0], args, found[1])
+        return found
+
+    def _state_call(self, verb: str, args: tuple) -> None:
+        """fmi<n><verb>FMUstate with `args` (`_state_function`)."""
+        function, name = self._state_function(verb)
+        self._checked(function, args, name)
 
 
 #: The kinds of call specs on a state's handle, and their functions' names (less prefix and suffix).
